@@ -1,0 +1,319 @@
+"""The case file: a TOML document validated into typed objects.
+
+Every key is documented here with its unit; this module is the single source of truth
+for the case schema (docs/cases.md is generated from it by ``poresph keys``).
+Overrides from the command line (``--set a.b=value``) are applied to the raw document
+before validation, so they are checked exactly like keys in the file.
+"""
+
+from __future__ import annotations
+
+import difflib
+import enum
+import math
+import tomllib
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import tomli_w
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from .physics.kernels import Kernel
+
+
+class CaseError(Exception):
+    """A case file or override that cannot be used; the message says what to fix."""
+
+
+class PressureGradient(enum.Enum):
+    SYMMETRIC = "symmetric"  # Shao & Lo 2003, momentum-conserving
+    DIFFERENCE = "difference"
+    CORRECTED = "corrected"  # Bonet & Lok 1999 kernel-gradient correction
+
+    @property
+    def code(self) -> int:
+        return {"symmetric": 0, "difference": 1, "corrected": 2}[self.value]
+
+
+class PPESource(enum.Enum):
+    DENSITY_INVARIANT = "density_invariant"  # method.md (11), the paper's
+    MIXED = "mixed"  # div u*/dt + alpha (rho0 - rho)/(rho0 dt^2), Asai et al. 2012
+
+
+class TimeStepping(enum.Enum):
+    FIXED = "fixed"
+    COURANT = "courant"  # method.md (21) plus the viscous bound
+
+
+class WaveKind(enum.Enum):
+    NONE = "none"
+    SOLITARY = "solitary"
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, use_enum_values=False)
+
+
+Positive = Annotated[float, Field(gt=0)]
+
+
+class Domain(_Section):
+    """The tank: walls left, right and bottom, open top; x along the tank, y up, origin at
+    the left end of the floor."""
+
+    length: Positive = Field(description="tank length along x [m]")
+    height: Positive = Field(description="height of the side walls above the floor [m]")
+    particle_spacing: Positive = Field(description="initial particle spacing dr [m]")
+    water_depth: float = Field(ge=0, description="still-water depth d over the whole floor [m]")
+
+
+class WaterBlock(_Section):
+    """An extra rectangle of water at rest, e.g. a dam-break reservoir."""
+
+    x: tuple[float, float] = Field(description="x range [m]")
+    y: tuple[float, float] = Field(description="y range above the floor [m]")
+
+
+class Fluid(_Section):
+    density: Positive = Field(1000.0, description="reference density rho0 [kg/m3]")
+    viscosity: float = Field(1.0e-3, ge=0, description="dynamic viscosity mu [Pa s]")
+    gravity: Positive = Field(9.81, description="gravitational acceleration, downward [m/s2]")
+
+
+class SPH(_Section):
+    kernel: Kernel = Field(Kernel.WENDLAND_C2, description="smoothing kernel: wendland_c2 or cubic_spline")
+    smoothing_ratio: float = Field(1.3, ge=0.8, le=2.5, description="smoothing length h as a multiple of dr [-]")
+    pressure_gradient: PressureGradient = Field(
+        PressureGradient.SYMMETRIC,
+        description="grad p form in the corrector: symmetric (Shao & Lo), difference, corrected (Bonet & Lok)")
+    free_surface_threshold: float = Field(0.98, gt=0, lt=1, description="beta of (20): free surface where rho* < beta rho0 [-]")
+    neighbour_skin: float = Field(0.1, ge=0, le=1, description="Verlet skin as a fraction of the support 2h; 0 rebuilds every call [-]")
+
+
+class Wave(_Section):
+    kind: WaveKind = Field(WaveKind.NONE, description="initial wave: none or solitary (Boussinesq, (25)-(26))")
+    amplitude: float = Field(0.0, ge=0, description="solitary-wave amplitude a above still water [m]")
+    crest_x: float = Field(0.0, description="initial crest position x0 [m]")
+
+
+class Time(_Section):
+    end: Positive = Field(description="simulated end time [s]")
+    stepping: TimeStepping = Field(TimeStepping.FIXED, description="fixed dt or courant (21)")
+    dt: Positive = Field(1.0e-3, description="time step when stepping = fixed; the largest when courant [s]")
+    courant: float = Field(0.1, gt=0, le=1, description="C in dt = C dr / u_max, (21) [-]")
+
+
+class PPE(_Section):
+    source: PPESource = Field(PPESource.DENSITY_INVARIANT, description="density_invariant (11) or mixed")
+    relaxation: float = Field(0.05, ge=0, le=1, description="alpha of the mixed source [-]")
+    tolerance: float = Field(1.0e-6, gt=0, lt=1, description="relative residual of the CG solve [-]")
+    max_iterations: int = Field(200, ge=1, description="iteration cap of the CG solve [-]")
+
+
+class Output(_Section):
+    interval: Positive = Field(0.05, description="simulated time between outputs (frames, probes) [s]")
+    frames: bool = Field(True, description="write particles/NNNNN.vtu frames and particles.pvd")
+    plots: bool = Field(True, description="draw plots/ at the end of the run")
+    comparison_times: list[float] = Field(
+        default_factory=list, description="times of the profile comparisons with theory [s]")
+
+
+class Gauges(_Section):
+    x: list[float] = Field(default_factory=list, description="x positions of free-surface gauges [m]")
+
+
+class Case(_Section):
+    """A PoreSPH case. Sections: domain, fluid, sph, wave, time, ppe, output, gauges."""
+
+    name: str = Field(description="case name; default output folder runs/<name>")
+    description: str = Field("", description="free text")
+    domain: Domain
+    water_blocks: list[WaterBlock] = Field(default_factory=list, description="extra water at rest")
+    fluid: Fluid = Field(default_factory=Fluid)
+    sph: SPH = Field(default_factory=SPH)
+    wave: Wave = Field(default_factory=Wave)
+    time: Time
+    ppe: PPE = Field(default_factory=PPE)
+    output: Output = Field(default_factory=Output)
+    gauges: Gauges = Field(default_factory=Gauges)
+
+    @model_validator(mode="after")
+    def _physical(self):
+        d = self.domain
+        if d.particle_spacing * 4 > min(d.length, d.height):
+            raise ValueError(
+                "domain.particle_spacing: larger than a quarter of the tank; make it smaller")
+        if self.wave.kind is WaveKind.SOLITARY:
+            if self.domain.water_depth <= 0:
+                raise ValueError("domain.water_depth: a solitary wave needs water; set it > 0")
+            if self.wave.amplitude <= 0:
+                raise ValueError("wave.amplitude: must be > 0 for a solitary wave")
+            ratio = self.wave.amplitude / self.domain.water_depth
+            if ratio > 0.78:
+                raise ValueError(
+                    f"wave.amplitude: a/d = {ratio:.2f} exceeds the breaking limit 0.78 "
+                    "(McCowan); lower the amplitude or deepen the water")
+            if not 0.0 <= self.wave.crest_x <= self.domain.length:
+                raise ValueError(
+                    f"wave.crest_x: {self.wave.crest_x} m is outside the tank [0, {self.domain.length}] m")
+        for k, gx in enumerate(self.gauges.x):
+            if not 0.0 <= gx <= self.domain.length:
+                raise ValueError(
+                    f"gauges.x.{k}: {gx} m is outside the tank [0, {self.domain.length}] m")
+        return self
+
+    # convenience -------------------------------------------------------------
+    @property
+    def smoothing_length(self) -> float:
+        return self.sph.smoothing_ratio * self.domain.particle_spacing
+
+    def warnings(self) -> list[str]:
+        out = []
+        if self.wave.kind is WaveKind.SOLITARY:
+            ratio = self.wave.amplitude / self.domain.water_depth
+            if ratio > 0.5:
+                out.append(f"wave.amplitude: a/d = {ratio:.2f} > 0.5, outside the comfort of the "
+                           "Boussinesq solution (25); expect a transient tail")
+        return out
+
+    def to_toml(self) -> str:
+        return tomli_w.dumps(_plain(self.model_dump(mode="json", exclude_none=True)))
+
+
+def _plain(obj):
+    if isinstance(obj, dict):
+        return {k: _plain(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_plain(v) for v in obj]
+    return obj
+
+
+# ---------------------------------------------------------------------------
+# loading, overrides, error messages
+
+
+def parse_override(text: str) -> tuple[list[str], Any]:
+    """'a.b.0=v' -> (['a', 'b', '0'], value); the value is read as TOML, else a string."""
+    if "=" not in text:
+        raise CaseError(f"--set {text!r}: expected KEY=VALUE, e.g. --set time.end=0.5")
+    key, raw = text.split("=", 1)
+    key = key.strip()
+    if not key or any(not part for part in key.split(".")):
+        raise CaseError(f"--set {text!r}: empty key path; write it like ppe.tolerance=1e-7")
+    raw = raw.strip()
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw
+    return key.split("."), value
+
+
+def apply_override(doc: dict, path: list[str], value: Any) -> None:
+    node: Any = doc
+    for depth, part in enumerate(path[:-1]):
+        node = _descend(node, part, path[: depth + 1])
+    last = path[-1]
+    if isinstance(node, list):
+        i = _index(last, node, path)
+        if i == len(node):
+            node.append(value)
+        else:
+            node[i] = value
+    elif isinstance(node, dict):
+        node[last] = value
+    else:
+        raise CaseError(f"--set {'.'.join(path)}: {'.'.join(path[:-1])} is a value, not a section")
+
+
+def _descend(node, part, sofar):
+    if isinstance(node, list):
+        i = _index(part, node, sofar)
+        if i == len(node):
+            node.append({})
+        return node[i]
+    if not isinstance(node, dict):
+        raise CaseError(f"--set {'.'.join(sofar)}: {'.'.join(sofar[:-1])} is a value, not a section")
+    if part not in node:
+        node[part] = {}
+    return node[part]
+
+
+def _index(part, node, path):
+    if not part.isdigit():
+        raise CaseError(f"--set {'.'.join(path)}: {part!r} must be a list index (0, 1, ...)")
+    i = int(part)
+    if i > len(node):
+        raise CaseError(f"--set {'.'.join(path)}: index {i} is past the end of a list of {len(node)}")
+    return i
+
+
+def _fields_at(model: type[BaseModel], loc: tuple) -> list[str]:
+    """Field names of the (sub)model that a pydantic error location points into."""
+    current: Any = model
+    for part in loc[:-1]:
+        if isinstance(part, int):
+            continue
+        fields = getattr(current, "model_fields", None)
+        if not fields or part not in fields:
+            return []
+        ann = fields[part].annotation
+        args = getattr(ann, "__args__", None)
+        current = args[0] if args and not hasattr(ann, "model_fields") else ann
+    fields = getattr(current, "model_fields", None)
+    return list(fields) if fields else []
+
+
+def _format_errors(err: ValidationError, source: str) -> str:
+    lines = []
+    for e in err.errors():
+        loc = tuple(e["loc"])
+        key = ".".join(str(p) for p in loc) or "(top level)"
+        kind = e["type"]
+        if kind == "extra_forbidden":
+            options = _fields_at(Case, loc)
+            guess = difflib.get_close_matches(str(loc[-1]), options, n=1)
+            hint = f"; did you mean {'.'.join(str(p) for p in loc[:-1] + (guess[0],))}?" if guess else (
+                f"; known keys here: {', '.join(options)}" if options else "")
+            lines.append(f"{source}: {key}: unknown key{hint}")
+        elif kind == "missing":
+            lines.append(f"{source}: {key}: required key is missing")
+        elif kind == "value_error":
+            msg = str(e.get("ctx", {}).get("error", e["msg"]))
+            lines.append(f"{source}: {msg}")
+        else:
+            got = e.get("input")
+            got_text = "" if isinstance(got, dict) else f" (got {got!r})"
+            lines.append(f"{source}: {key}: {e['msg']}{got_text}")
+    return "\n".join(lines)
+
+
+def load_case_text(text: str, source: str = "<case>", overrides: list[str] | None = None) -> Case:
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise CaseError(f"{source}: TOML syntax error: {exc}") from None
+    for item in overrides or []:
+        path, value = parse_override(item)
+        apply_override(doc, path, value)
+    try:
+        case = Case.model_validate(doc)
+    except ValidationError as exc:
+        raise CaseError(_format_errors(exc, source)) from None
+    except (TypeError, ValueError) as exc:  # pragma: no cover - defensive
+        raise CaseError(f"{source}: {exc}") from None
+    return case
+
+
+def load_case(path: str | Path, overrides: list[str] | None = None) -> Case:
+    path = Path(path)
+    if not path.is_file():
+        raise CaseError(f"{path}: no such case file")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise CaseError(f"{path}: cannot read the case file ({exc})") from None
+    return load_case_text(text, str(path), overrides)
+
+
+def finite(value: float) -> bool:
+    return math.isfinite(value)

@@ -1,0 +1,247 @@
+"""The ``poresph`` command.
+
+    poresph run CASE [--out DIR] [--set KEY=VALUE ...] [--force] [--quiet]
+    poresph keys [--markdown]
+
+Exit status: 0 done; 2 unusable case file, override or output folder (a message, no
+traceback); 3 the simulation stopped (went unstable; outputs kept); 130 interrupted
+with Ctrl-C (outputs kept).
+"""
+
+from __future__ import annotations
+
+import argparse
+import enum
+import os
+import sys
+import typing
+from pathlib import Path
+
+import tomli_w
+from pydantic import BaseModel
+from pydantic_core import PydanticUndefined
+
+EXIT_OK = 0
+EXIT_USAGE = 2
+EXIT_STOPPED = 3
+EXIT_INTERRUPTED = 130
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="poresph",
+        description="Incompressible SPH for water waves over and through porous media.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    run = sub.add_parser("run", help="run a case file",
+                         description="Run a case into an output folder.")
+    run.add_argument("case", metavar="CASE", help="case file (TOML)")
+    run.add_argument("--out", metavar="DIR", default=None,
+                     help="output folder (default: runs/<case name>)")
+    run.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
+                     dest="overrides",
+                     help="override a case key, e.g. --set time.end=0.5 (repeatable; the "
+                          "value is read as TOML, else as a string)")
+    run.add_argument("--force", action="store_true",
+                     help="replace the contents of an existing output folder")
+    run.add_argument("--quiet", action="store_true",
+                     help="no console output besides errors (log.txt is still written)")
+    keys = sub.add_parser("keys", help="list every case key with its default and meaning",
+                          description="List every case-file key: type, default, "
+                                      "description.")
+    keys.add_argument("--markdown", action="store_true",
+                      help="print a Markdown document (docs/cases.md)")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = _parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, or a usage error argparse has already printed
+        return exc.code if isinstance(exc.code, int) else EXIT_USAGE
+    if args.command == "keys":
+        try:
+            print(keys_markdown() if args.markdown else keys_table())
+            sys.stdout.flush()
+        except BrokenPipeError:  # e.g. poresph keys | head
+            sys.stdout = open(os.devnull, "w")
+        return EXIT_OK
+    return _run(args)
+
+
+def _error(message: str) -> None:
+    print(f"poresph: error: {message}", file=sys.stderr)
+
+
+def _run(args) -> int:
+    from .case import CaseError, load_case
+    from .runner import OutputDirError, OutputExistsError, run_case
+    from .solver import SimulationStopped
+
+    try:
+        case = load_case(args.case, args.overrides)
+    except CaseError as exc:
+        _error(str(exc))
+        return EXIT_USAGE
+    out = Path(args.out) if args.out else Path("runs") / case.name
+    try:
+        run_case(case, out, force=args.force, quiet=args.quiet)
+    except OutputExistsError as exc:
+        _error(f"output folder {exc.path} already exists and is not empty; use --force "
+               "to replace its contents, or --out DIR to write elsewhere")
+        return EXIT_USAGE
+    except OutputDirError as exc:
+        _error(str(exc))
+        return EXIT_USAGE
+    except SimulationStopped as exc:
+        where = f", particle {exc.particle}" if exc.particle is not None else ""
+        _error(f"simulation stopped at step {exc.step}, t = {exc.t:.6g} s{where}: "
+               f"{exc.reason}\noutputs kept in {out}")
+        return EXIT_STOPPED
+    except KeyboardInterrupt:
+        print(f"\nporesph: interrupted; outputs kept in {out}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    if not args.quiet:
+        print(f"outputs in {out}")
+    return EXIT_OK
+
+
+# --- poresph keys ----------------------------------------------------------------------
+
+
+class KeyInfo(typing.NamedTuple):
+    key: str
+    type: str
+    default: str
+    description: str
+    section: str
+
+
+def _submodel(annotation):
+    """(model, is_list) when the annotation is a model or a list of models, else None."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation, False
+    if typing.get_origin(annotation) is list:
+        (arg,) = typing.get_args(annotation) or (None,)
+        if isinstance(arg, type) and issubclass(arg, BaseModel):
+            return arg, True
+    return None
+
+
+def _type_name(annotation, metadata) -> str:
+    if isinstance(annotation, type) and issubclass(annotation, enum.Enum):
+        text = " | ".join(repr(m.value).replace("'", '"') for m in annotation)
+    elif typing.get_origin(annotation) in (list, tuple):
+        args = typing.get_args(annotation)
+        name = typing.get_origin(annotation).__name__
+        text = f"{name}[{', '.join(getattr(a, '__name__', str(a)) for a in args)}]"
+    else:
+        text = getattr(annotation, "__name__", str(annotation))
+    bounds = []
+    for m in metadata:
+        for attr, op in (("gt", ">"), ("ge", ">="), ("lt", "<"), ("le", "<=")):
+            value = getattr(m, attr, None)
+            if value is not None:
+                bounds.append(f"{op} {value:g}")
+    return text + (f" ({', '.join(bounds)})" if bounds else "")
+
+
+def _toml_value(value) -> str:
+    if isinstance(value, enum.Enum):
+        value = value.value
+    if isinstance(value, tuple):
+        value = list(value)
+    return tomli_w.dumps({"v": value}).strip()[len("v = "):]
+
+
+def _default(field) -> str:
+    if field.is_required():
+        return "(required)"
+    if field.default_factory is not None:
+        return _toml_value(field.default_factory())
+    if field.default is PydanticUndefined:
+        return ""
+    return _toml_value(field.default)
+
+
+def case_keys(model=None, prefix: str = "", section: str = "") -> list[KeyInfo]:
+    """Every key of the case schema, depth first, from the pydantic models in case.py."""
+    if model is None:
+        from .case import Case
+        model = Case
+    out = []
+    for name, field in model.model_fields.items():
+        key = prefix + name
+        sub = _submodel(field.annotation)
+        if sub is not None:
+            child, is_list = sub
+            if is_list:
+                out.append(KeyInfo(key, f"list of tables ([[{key}]])", _default(field),
+                                   field.description or "", key))
+                out += case_keys(child, f"{key}.N.", key)
+            else:
+                out += case_keys(child, f"{key}.", key)
+            continue
+        out.append(KeyInfo(key, _type_name(field.annotation, field.metadata), _default(field),
+                           field.description or "", section or "(top level)"))
+    return out
+
+
+def keys_table() -> str:
+    rows = [("KEY", "TYPE", "DEFAULT", "DESCRIPTION")]
+    rows += [(k.key, k.type, k.default, k.description) for k in case_keys()]
+    widths = [max(len(r[c]) for r in rows) for c in range(3)]
+    lines = ["  ".join(r[c].ljust(widths[c]) for c in range(3)) + "  " + r[3] for r in rows]
+    lines.insert(1, "  ".join("-" * w for w in widths) + "  " + "-" * 11)
+    return "\n".join(line.rstrip() for line in lines)
+
+
+def keys_markdown() -> str:
+    from .case import Case
+    out = ["# Case file keys", "",
+           "Generated by `poresph keys --markdown` from `src/poresph/case.py`; do not edit.",
+           "", "A case is a TOML file. Any key can be overridden on the command line with",
+           "`poresph run CASE --set KEY=VALUE` (the value is read as TOML).", ""]
+    current = None
+    for k in case_keys():
+        if k.section != current:
+            current = k.section
+            model = _section_model(Case, current)
+            out += ["", f"## {_heading(Case, current)}", ""]
+            doc = (model.__doc__ or "").strip() if model is not None else ""
+            if doc and model is not Case:
+                out += [" ".join(doc.split()), ""]
+            out += ["| key | type | default | description |", "|---|---|---|---|"]
+        default = k.default if k.default in ("", "(required)") else f"`{k.default}`"
+        cells = [f"`{k.key}`", k.type, default, k.description]
+        out.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
+    return "\n".join(out).replace("\n\n\n", "\n\n") + "\n"
+
+
+def _heading(root, section: str) -> str:
+    if section == "(top level)":
+        return "Top level"
+    field = root.model_fields.get(section.split(".")[0])
+    sub = _submodel(field.annotation) if field is not None else None
+    if sub is not None and sub[1] and "." not in section:
+        return f"[[{section}]]"
+    return f"[{section}]"
+
+
+def _section_model(root, section: str):
+    if section == "(top level)":
+        return root
+    model = root
+    for part in section.split("."):
+        field = model.model_fields.get(part)
+        if field is None:
+            return None
+        sub = _submodel(field.annotation)
+        if sub is None:
+            return None
+        model = sub[0]
+    return model
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

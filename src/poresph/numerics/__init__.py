@@ -1,0 +1,1 @@
+"""Numerics: neighbour search, the pressure Poisson system, free-surface detection."""

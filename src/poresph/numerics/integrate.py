@@ -1,0 +1,70 @@
+"""Compiled array updates of the projection time step (method.md (6)-(13))."""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit, prange
+
+
+@njit(cache=True, parallel=True)
+def predictor(x, y, u, v, ax, ay, dt, n_fluid, us, vs, xs, ys):
+    """(6)-(8): u* = u_t + a dt and r* = r_t + u* dt for the fluid; a = g + nu lap u (+ ...)."""
+    for i in prange(n_fluid):
+        us[i] = u[i] + ax[i] * dt
+        vs[i] = v[i] + ay[i] * dt
+        xs[i] = x[i] + us[i] * dt
+        ys[i] = y[i] + vs[i] * dt
+
+
+@njit(cache=True, parallel=True)
+def corrector(x, y, u, v, us, vs, gx, gy, scale, dt, n_fluid):
+    """(10), (12), (13): u_{t+1} = u* - s_i (1/rho) grad p dt, r_{t+1} = r_t + (u_t + u_{t+1}) dt / 2.
+
+    s_i scales the pressure gradient (1 in water, the porosity in the paper's porous
+    momentum equation (17)). Updates x, y, u, v in place.
+    """
+    for i in prange(n_fluid):
+        un = us[i] - scale[i] * gx[i] * dt
+        vn = vs[i] - scale[i] * gy[i] * dt
+        x[i] += 0.5 * (u[i] + un) * dt
+        y[i] += 0.5 * (v[i] + vn) * dt
+        u[i] = un
+        v[i] = vn
+
+
+@njit(cache=True, parallel=True)
+def dummy_pressures(p, x, y, wall_of_dummy, surface, first_dummy, rho0, gx, gy):
+    """Dummy particles take the pressure of the wall particle they stand behind, plus the
+    hydrostatic difference rho0 g . (r_d - r_w) (method.md section 9); zero behind a dry
+    (free-surface) wall particle."""
+    for k in prange(wall_of_dummy.shape[0]):
+        d = first_dummy + k
+        w = wall_of_dummy[k]
+        if surface[w]:
+            p[d] = 0.0
+        else:
+            p[d] = p[w] + rho0 * (gx * (x[d] - x[w]) + gy * (y[d] - y[w]))
+
+
+@njit(cache=True)
+def first_bad_particle(x, y, u, v, p, n_fluid, n_rows, xmin, xmax, ymin, ymax):
+    """Index and reason code of the first unhealthy particle, or (-1, 0).
+
+    Reason 1: non-finite position, velocity or pressure; 2: left the tank box."""
+    for i in range(n_fluid):
+        if not (math.isfinite(x[i]) and math.isfinite(y[i]) and math.isfinite(u[i])
+                and math.isfinite(v[i]) and math.isfinite(p[i])):
+            return i, 1
+        if x[i] < xmin or x[i] > xmax or y[i] < ymin or y[i] > ymax:
+            return i, 2
+    for i in range(n_fluid, n_rows):
+        if not math.isfinite(p[i]):
+            return i, 1
+    return -1, 0
+
+
+@njit(cache=True, parallel=True)
+def copy_prefix(src, dst, n):
+    for i in prange(n):
+        dst[i] = src[i]

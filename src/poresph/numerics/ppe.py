@@ -1,0 +1,386 @@
+"""The pressure Poisson equation (11) as a sparse linear system, and its solution.
+
+method.md (11), Shao & Lo 2003 Laplacian:
+    div((1/rho) grad p)_i = sum_j 8 m_j / (rho_i + rho_j)^2 (p_i - p_j)
+                            (r_ij . grad_i W_ij) / (|r_ij|^2 + eta^2)
+
+Unknowns are the fluid and wall particles (rows 0..n_rows-1); dummy particles are not
+unknowns and are left out of the operator (method.md section 9), so with equal masses
+the matrix is symmetric. Free-surface particles get p = 0 as identity rows, and their
+columns are moved to the (zero) right-hand side, which keeps the matrix symmetric. The
+sign is flipped so that the matrix is positive definite (an M-matrix); the system is
+    sum_j |a_ij| (p_i - p_j) = -S_i ,
+with S_i the chosen source term. An optional per-particle factor c_i multiplies the
+operator (pair weight (c_i + c_j)/2), used by porous formulations; c = 1 in water.
+
+The system is solved by conjugate gradients preconditioned with a smoothed-aggregation
+algebraic multigrid V-cycle (pyamg), warm-started from the last pressure. The multigrid
+hierarchy is kept and reused as preconditioner while the iteration count stays close to
+what a fresh hierarchy gives; it is rebuilt when it degrades.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pyamg
+import scipy.sparse as sp
+from numba import njit, prange
+
+from ..physics.fluid import ETA_FACTOR
+from ..physics.kernels import kernel_gradient_factor
+
+
+@njit(cache=True, parallel=True)
+def _count_row_entries(n_rows, n_fluid, ptr, idx, surface, wall_of_dummy, counts):
+    for i in prange(n_rows):
+        if surface[i]:
+            counts[i] = 1
+            continue
+        c = 1
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            if j >= n_fluid and j < surface.shape[0] and surface[j]:
+                continue  # a dry wall holds no water: no part of the operator
+            if j >= n_rows:
+                if wall_of_dummy.shape[0] == 0:
+                    continue
+                j = wall_of_dummy[j - n_rows]
+            if not surface[j]:
+                c += 1
+        counts[i] = c
+
+
+@njit(cache=True, parallel=True)
+def _fill_rows(x, y, mass, rho, coef, n_rows, n_fluid, ptr, idx, surface, h, kernel, diag_scale,
+               wall_of_dummy, rho0, gx, gy, rhs, n_corr, gpx, gpy, a_ptr, a_idx, a_val):
+    eta2 = (ETA_FACTOR * h) ** 2
+    for i in prange(n_rows):
+        start = a_ptr[i]
+        if surface[i]:
+            a_idx[start] = i
+            a_val[start] = diag_scale
+            continue
+        pos = start + 1
+        diag = 0.0
+        corr = 0.0
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            if j >= n_fluid and j < surface.shape[0] and surface[j]:
+                continue  # a dry wall holds no water: no part of the operator
+            col = j
+            if j >= n_rows:
+                if wall_of_dummy.shape[0] == 0:  # dummies left out of the operator
+                    continue
+                col = wall_of_dummy[j - n_rows]
+            dx = x[i] - x[j]
+            dy = y[i] - y[j]
+            r2 = dx * dx + dy * dy
+            f = kernel_gradient_factor(math.sqrt(r2), h, kernel)
+            rs = rho[i] + rho[j]
+            a = -8.0 * mass[j] * r2 * f / (rs * rs * (r2 + eta2)) * 0.5 * (coef[i] + coef[j])
+            diag += a
+            if i < n_corr:
+                corr += a * (gpx[i] * dx + gpy[i] * dy)
+            if j >= n_rows and not surface[col]:
+                # p_d = p_w + rho0 g.(r_d - r_w): the known part goes to the right side
+                rhs[i] += a * rho0 * (gx * (x[j] - x[col]) + gy * (y[j] - y[col]))
+            if not surface[col]:
+                a_idx[pos] = col
+                a_val[pos] = -a
+                pos += 1
+        a_idx[start] = i
+        a_val[start] = diag
+        rhs[i] += corr
+        # insertion sort of the row by column (rows hold a few dozen entries)
+        for m in range(start + 1, pos):
+            cj = a_idx[m]
+            cv = a_val[m]
+            q = m - 1
+            while q >= start and a_idx[q] > cj:
+                a_idx[q + 1] = a_idx[q]
+                a_val[q + 1] = a_val[q]
+                q -= 1
+            a_idx[q + 1] = cj
+            a_val[q + 1] = cv
+
+
+def assemble_laplacian(x, y, mass, rho, coef, n_rows, n_fluid, ptr, idx, surface, h, kernel,
+                       diag_scale, wall_of_dummy, rho0, gx, gy, rhs, n_corr, gpx, gpy):
+    """CSR matrix of the flipped Shao-Lo operator over the first n_rows particles."""
+    counts = np.empty(n_rows, np.int64)
+    _count_row_entries(n_rows, n_fluid, ptr, idx, surface, wall_of_dummy, counts)
+    a_ptr = np.zeros(n_rows + 1, np.int64)
+    np.cumsum(counts, out=a_ptr[1:])
+    nnz = int(a_ptr[-1])
+    a_idx = np.empty(nnz, np.int32)
+    a_val = np.empty(nnz, np.float64)
+    _fill_rows(x, y, mass, rho, coef, n_rows, n_fluid, ptr, idx, surface, h, kernel, diag_scale,
+               wall_of_dummy, rho0, gx, gy, rhs, n_corr, gpx, gpy, a_ptr, a_idx, a_val)
+    mat = sp.csr_matrix((a_val, a_idx, a_ptr), shape=(n_rows, n_rows))
+    if wall_of_dummy.shape[0]:
+        mat.sum_duplicates()
+    mat.has_sorted_indices = True
+    return mat
+
+
+@njit(cache=True, parallel=True)
+def density_invariant_source(rho_star, rho0, dt, n_fluid, n_rows, surface, out):
+    """method.md (11): S_i = (rho0 - rho*_i) / (rho0 dt^2); flipped sign, zero on the surface.
+
+    Wall rows take only compression (rho* > rho0): a fixed wall particle cannot move to
+    undo a density deficit, which there comes from the kernel support reaching above the
+    waterline, not from expansion of the water, and would otherwise act as a permanent
+    suction at the contact line.
+    """
+    for i in prange(n_rows):
+        if surface[i]:
+            out[i] = 0.0
+        elif i < n_fluid:
+            out[i] = (rho_star[i] - rho0) / (rho0 * dt * dt)
+        else:
+            out[i] = max(rho_star[i] - rho0, 0.0) / (rho0 * dt * dt)
+
+
+@njit(cache=True, parallel=True)
+def mixed_source(div_star, rho_now, rho0, dt, alpha, n_rows, surface, out):
+    """Divergence-free source with density relaxation (Asai et al. 2012):
+    S_i = div u*_i / dt + alpha (rho0 - rho_i) / (rho0 dt^2); flipped sign.
+    alpha = 0 is the divergence-free projection of Cummins & Rudman 1999."""
+    for i in prange(n_rows):
+        if surface[i]:
+            out[i] = 0.0
+        else:
+            out[i] = -(div_star[i] / dt + alpha * (rho0 - rho_now[i]) / (rho0 * dt * dt))
+
+
+@njit(cache=True, parallel=True)
+def wall_neumann_source(x, y, us, vs, mass, rho, coef, n_fluid, n_rows, ptr, idx, surface,
+                        h, kernel, rho0, gx, gy, nxw, nyw, dt, out):
+    """Rows of the fixed (wall and dummy) particles: the projection's Neumann condition.
+
+    At a fixed wall the corrected velocity must have no normal component, so
+    (1/rho) dp/dn = (u* . n) / dt; tangentially and inside the wall layers the pressure
+    continues hydrostatically. The row keeps the operator's own weights |a_wj| (so the
+    matrix stays symmetric) and asks p_w to be their weighted extrapolation,
+        sum_j |a_wj| (p_w - p_j) = rho0 sum_j |a_wj| G_j . (r_w - r_j),
+    with G_j = g + n_w (n_w . (u*_j / dt - g)) for a fluid neighbour j and G_j = g for a
+    fixed one. At rest u*/dt = g and this is exact hydrostatics.
+    """
+    eta2 = (ETA_FACTOR * h) ** 2
+    for i in prange(n_fluid, n_rows):
+        if surface[i]:
+            out[i] = 0.0
+            continue
+        w = i - n_fluid
+        nx = nxw[w]
+        ny = nyw[w]
+        s = 0.0
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            if j >= n_rows or (j >= n_fluid and surface[j]):
+                continue
+            dx = x[i] - x[j]
+            dy = y[i] - y[j]
+            r2 = dx * dx + dy * dy
+            f = kernel_gradient_factor(math.sqrt(r2), h, kernel)
+            rs = rho[i] + rho[j]
+            a = -8.0 * mass[j] * r2 * f / (rs * rs * (r2 + eta2)) * 0.5 * (coef[i] + coef[j])
+            ggx = gx
+            ggy = gy
+            if j < n_fluid:
+                extra = nx * (us[j] / dt - gx) + ny * (vs[j] / dt - gy)
+                ggx += extra * nx
+                ggy += extra * ny
+            s += a * rho0 * (ggx * dx + ggy * dy)
+        out[i] = s
+
+
+@dataclass
+class SolveStats:
+    iterations: int
+    residual: float
+    converged: bool
+    rebuilt: bool
+
+
+@njit(cache=True, parallel=True)
+def _spmv(indptr, indices, data, x, out):
+    for i in prange(indptr.shape[0] - 1):
+        s = 0.0
+        for k in range(indptr[i], indptr[i + 1]):
+            s += data[k] * x[indices[k]]
+        out[i] = s
+
+
+@njit(cache=True, parallel=True)
+def _residual(indptr, indices, data, x, b, out):
+    for i in prange(indptr.shape[0] - 1):
+        s = b[i]
+        for k in range(indptr[i], indptr[i + 1]):
+            s -= data[k] * x[indices[k]]
+        out[i] = s
+
+
+@njit(cache=True)
+def _gauss_seidel(indptr, indices, data, x, b, forward):
+    n = indptr.shape[0] - 1
+    for step in range(n):
+        i = step if forward else n - 1 - step
+        s = b[i]
+        diag = 0.0
+        for k in range(indptr[i], indptr[i + 1]):
+            j = indices[k]
+            if j == i:
+                diag += data[k]
+            else:
+                s -= data[k] * x[j]
+        if diag != 0.0:
+            x[i] = s / diag
+
+
+@njit(cache=True, parallel=True)
+def _axpy_norm(alpha, d, q, x, r):
+    """x += alpha d, r -= alpha q; returns |r|^2."""
+    acc = np.zeros(r.shape[0])
+    for i in prange(r.shape[0]):
+        x[i] += alpha * d[i]
+        r[i] -= alpha * q[i]
+        acc[i] = r[i] * r[i]
+    return acc.sum()
+
+
+class _Level:
+    def __init__(self, A, P=None):
+        A = A.tocsr()
+        self.A = (A.indptr.astype(np.int64), A.indices.astype(np.int32), A.data.astype(np.float64))
+        self.n = A.shape[0]
+        if P is not None:
+            P = P.tocsr()
+            R = P.T.tocsr()
+            self.P = (P.indptr.astype(np.int64), P.indices.astype(np.int32), P.data.astype(np.float64))
+            self.R = (R.indptr.astype(np.int64), R.indices.astype(np.int32), R.data.astype(np.float64))
+            self.nc = P.shape[1]
+        self.x = np.zeros(self.n)
+        self.b = np.zeros(self.n)
+        self.r = np.zeros(self.n)
+
+
+class MultigridPreconditioner:
+    """A symmetric V-cycle (Gauss-Seidel forward before, backward after) over a pyamg
+    smoothed-aggregation hierarchy, applied by compiled loops."""
+
+    def __init__(self, mat):
+        ml = pyamg.smoothed_aggregation_solver(
+            mat, symmetry="symmetric", max_coarse=300, strength=("symmetric", {"theta": 0.0}),
+            smooth=("jacobi", {"omega": 4.0 / 3.0}))
+        self.levels = []
+        for k, lvl in enumerate(ml.levels):
+            last = k == len(ml.levels) - 1
+            self.levels.append(_Level(lvl.A, None if last else lvl.P))
+        coarse = ml.levels[-1].A.toarray()
+        self.coarse_inv = np.linalg.pinv(coarse)
+
+    def apply(self, r: np.ndarray, out: np.ndarray) -> None:
+        top = self.levels[0]
+        top.b[:] = r
+        self._cycle(0)
+        out[:] = top.x
+
+    def _cycle(self, k):
+        L = self.levels[k]
+        if k == len(self.levels) - 1:
+            L.x[:] = self.coarse_inv @ L.b
+            return
+        L.x[:] = 0.0
+        _gauss_seidel(*L.A, L.x, L.b, True)
+        _residual(*L.A, L.x, L.b, L.r)
+        C = self.levels[k + 1]
+        _spmv(*L.R, L.r, C.b)
+        self._cycle(k + 1)
+        _spmv(*L.P, C.x, L.r)
+        L.x += L.r
+        _gauss_seidel(*L.A, L.x, L.b, False)
+
+
+class PressureSolver:
+    """Preconditioned conjugate gradients with a reused algebraic-multigrid V-cycle.
+
+    The hierarchy (pyamg smoothed aggregation) is built from one step's matrix and kept
+    as preconditioner for the following steps, whose matrices differ little (particles
+    move a fraction of dr per step): it is rebuilt when the unknowns change in number,
+    when CG needs clearly more iterations than just after a rebuild, or every
+    ``max_reuse`` solves. Warm start from the last pressure.
+    """
+
+    def __init__(self, tolerance: float, max_iterations: int, rebuild_factor: float = 2.0,
+                 max_reuse: int = 100):
+        self.tolerance = float(tolerance)
+        self.max_iterations = int(max_iterations)
+        self.rebuild_factor = float(rebuild_factor)
+        self.max_reuse = int(max_reuse)
+        self._pre = None
+        self._n = -1
+        self._uses = 0
+        self._fresh_iterations = None
+        self.rebuilds = 0
+
+    def _build(self, mat):
+        self._pre = MultigridPreconditioner(mat)
+        self._n = mat.shape[0]
+        self._uses = 0
+        self.rebuilds += 1
+
+    def solve(self, mat, rhs, x0) -> tuple[np.ndarray, SolveStats]:
+        rebuilt = False
+        if self._pre is None or self._n != mat.shape[0] or self._uses >= self.max_reuse:
+            self._build(mat)
+            rebuilt = True
+        p, its, res = self._cg(mat, rhs, x0)
+        if not rebuilt and (res > self.tolerance or (
+                self._fresh_iterations is not None
+                and its > self.rebuild_factor * self._fresh_iterations + 10)):
+            self._build(mat)
+            rebuilt = True
+            p, its, res = self._cg(mat, rhs, x0)
+        if rebuilt:
+            self._fresh_iterations = its
+        self._uses += 1
+        return p, SolveStats(its, res, res <= self.tolerance, rebuilt)
+
+    def _cg(self, mat, rhs, x0):
+        A = (mat.indptr.astype(np.int64), mat.indices, mat.data)
+        bnorm = float(np.sqrt(rhs @ rhs))
+        if bnorm == 0.0:
+            return np.zeros_like(rhs), 0, 0.0
+        x = x0.copy()
+        r = np.empty_like(rhs)
+        _residual(*A, x, rhs, r)
+        res = float(np.sqrt(r @ r)) / bnorm
+        if res <= self.tolerance:
+            return x, 0, res
+        z = np.empty_like(rhs)
+        q = np.empty_like(rhs)
+        self._pre.apply(r, z)
+        d = z.copy()
+        rz = float(r @ z)
+        its = 0
+        while its < self.max_iterations:
+            _spmv(*A, d, q)
+            dq = float(d @ q)
+            if dq <= 0.0:
+                break
+            alpha = rz / dq
+            rr = _axpy_norm(alpha, d, q, x, r)
+            its += 1
+            res = float(np.sqrt(rr)) / bnorm
+            if res <= self.tolerance:
+                break
+            self._pre.apply(r, z)
+            rz_new = float(r @ z)
+            d *= rz_new / rz
+            d += z
+            rz = rz_new
+        return x, its, res

@@ -1,0 +1,1 @@
+"""Output at the edges: VTU frames, CSV probes, checkpoints, plots."""

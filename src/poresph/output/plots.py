@@ -1,0 +1,108 @@
+"""Figures of a run, drawn with matplotlib's Agg backend into ``<out>/plots/``.
+
+Solitary-wave cases (series from ``poresph.validate.solitary_metrics``):
+
+- ``fig4_profiles.png``: measured free surface at the comparison times over the
+  analytic profiles (25); x [m], eta [m];
+- ``fig5_crest_height.png``: eta_crest / a against t sqrt(g/d), theory 1;
+- ``fig6_crest_position.png``: x_crest / d against t sqrt(g/d), theory (x0 + c t) / d.
+
+Any case with gauges: ``gauges.png``, eta at each gauge against t.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+PLOT_DIR = "plots"
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def _plot_dir(out_dir) -> Path:
+    path = Path(out_dir) / PLOT_DIR
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def plot_profiles(series: dict, case_name: str, path: Path) -> Path:
+    fig, ax = plt.subplots(figsize=(8, 4))
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for k, (t, x, eta, theory) in enumerate(series["profiles"]):
+        col = colours[k % len(colours)]
+        ax.plot(x, eta, "o", ms=2.5, color=col, label=f"ISPH, t = {t:g} s")
+        ax.plot(x, theory, "-", lw=1.0, color=col, label=f"theory (25), t = {t:g} s")
+    ax.axhline(0.0, color="0.6", lw=0.5)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel(r"$\eta$ [m]")
+    a, d = series["amplitude"], series["depth"]
+    ax.set_title(f"{case_name}: free-surface profiles (a = {a:g} m, d = {d:g} m)")
+    if series["profiles"]:
+        ax.legend(fontsize=7, ncol=2)
+    return _save(fig, path)
+
+
+def plot_crest_height(series: dict, case_name: str, path: Path) -> Path:
+    a, d, g = series["amplitude"], series["depth"], series["gravity"]
+    tau = np.asarray(series["t"]) * np.sqrt(g / d)
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot(tau, np.asarray(series["eta_crest"]) / a, ".-", ms=3, label="ISPH")
+    ax.axhline(1.0, color="k", ls="--", lw=1.0, label="theory")
+    ax.set_xlabel(r"$t\,\sqrt{g/d}$ [-]")
+    ax.set_ylabel(r"$\eta_{crest} / a$ [-]")
+    ax.set_title(f"{case_name}: crest height")
+    ax.legend()
+    return _save(fig, path)
+
+
+def plot_crest_position(series: dict, case_name: str, path: Path) -> Path:
+    d, g = series["depth"], series["gravity"]
+    tau = np.asarray(series["t"]) * np.sqrt(g / d)
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot(tau, np.asarray(series["x_crest"]) / d, ".", ms=4, label="ISPH")
+    ax.plot(tau, np.asarray(series["x_theory"]) / d, "k--", lw=1.0,
+            label=r"theory $(x_0 + c t)/d$")
+    ax.set_xlabel(r"$t\,\sqrt{g/d}$ [-]")
+    ax.set_ylabel(r"$x_{crest} / d$ [-]")
+    ax.set_title(f"{case_name}: crest position")
+    ax.legend()
+    return _save(fig, path)
+
+
+def plot_gauges(gauges: dict[str, np.ndarray], case_name: str, path: Path) -> Path:
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for name, values in gauges.items():
+        if name != "t":
+            ax.plot(gauges["t"], values, label=f"x = {name.removeprefix('gauge_')} m")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(r"$\eta$ [m]")
+    ax.set_title(f"{case_name}: free-surface gauges")
+    ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def solitary_plots(series: dict, case_name: str, out_dir) -> list[Path]:
+    """The three solitary-wave figures; returns their paths."""
+    folder = _plot_dir(out_dir)
+    return [
+        plot_profiles(series, case_name, folder / "fig4_profiles.png"),
+        plot_crest_height(series, case_name, folder / "fig5_crest_height.png"),
+        plot_crest_position(series, case_name, folder / "fig6_crest_position.png"),
+    ]
+
+
+def gauge_plot(gauges: dict[str, np.ndarray], case_name: str, out_dir) -> Path | None:
+    if len(gauges) <= 1:
+        return None
+    return plot_gauges(gauges, case_name, _plot_dir(out_dir) / "gauges.png")

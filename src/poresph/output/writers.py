@@ -1,0 +1,133 @@
+"""CSV probe files of a run and the observer that fills them at each output time.
+
+- ``crest.csv``: ``t,x_crest,eta_crest`` (crest of the measured surface, probes.py);
+- ``gauges.csv``: ``t,gauge_<x>`` for each ``gauges.x`` (``gauge_1.5``: x as repr(float));
+- ``surface.csv``: ``t,x,eta``, the whole measured profile at each output time, long
+  format, empty (NaN) columns left out.
+
+Every row is flushed as it is written, so the files are complete up to the last output
+time if the run is killed. Units: s and m.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from .probes import SurfaceProbe
+from .vtu import FrameWriter
+
+CREST_CSV = "crest.csv"
+GAUGES_CSV = "gauges.csv"
+SURFACE_CSV = "surface.csv"
+CREST_COLUMNS = ("t", "x_crest", "eta_crest")
+SURFACE_COLUMNS = ("t", "x", "eta")
+
+
+def format_value(value) -> str:
+    """A number as written to the CSV files: 12 significant digits, 'nan' for NaN."""
+    if isinstance(value, (int, np.integer)) and not isinstance(value, bool):
+        return str(int(value))
+    v = float(value)
+    if math.isnan(v):
+        return "nan"
+    return f"{v:.12g}"
+
+
+def gauge_column(x: float) -> str:
+    """Column name of the gauge at ``x``: gauge_1.5, gauge_2.25."""
+    return f"gauge_{float(x)!r}"
+
+
+def gauge_columns(xs: Sequence[float]) -> list[str]:
+    return ["t"] + [gauge_column(x) for x in xs]
+
+
+class CsvSeries:
+    """A CSV file written one row at a time, flushed after each row."""
+
+    def __init__(self, path: str | Path, columns: Sequence[str], append: bool = False):
+        self.path = Path(path)
+        self.columns = list(columns)
+        resume = append and self.path.is_file() and self.path.stat().st_size > 0
+        self._file = open(self.path, "a" if resume else "w", newline="", encoding="utf-8")
+        self._csv = csv.writer(self._file, lineterminator="\n")
+        if not resume:
+            self._csv.writerow(self.columns)
+            self._file.flush()
+
+    def row(self, values: Sequence) -> None:
+        if len(values) != len(self.columns):
+            raise ValueError(f"{self.path.name}: {len(values)} values for "
+                             f"{len(self.columns)} columns {self.columns}")
+        self._csv.writerow([format_value(v) for v in values])
+        self._file.flush()
+
+    def rows(self, rows) -> None:
+        """Several rows, one flush."""
+        for values in rows:
+            self._csv.writerow([format_value(v) for v in values])
+        self._file.flush()
+
+    def close(self) -> None:
+        if not self._file.closed:
+            self._file.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+class Observer:
+    """Probes and writers of a run; pass it to ``Simulation.run`` as an observer.
+
+    At each call it measures the free surface of ``sim.P``, appends to crest.csv,
+    gauges.csv and surface.csv, and writes a particle frame when ``case.output.frames``.
+    """
+
+    def __init__(self, case, out_dir: str | Path, append: bool = False):
+        self.case = case
+        self.out_dir = Path(out_dir)
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        d = case.domain
+        self.probe = SurfaceProbe(d.length, d.particle_spacing, d.water_depth)
+        self.gauge_x = [float(x) for x in case.gauges.x]
+        self.crest = CsvSeries(self.out_dir / CREST_CSV, CREST_COLUMNS, append)
+        self.gauges = CsvSeries(self.out_dir / GAUGES_CSV, gauge_columns(self.gauge_x), append)
+        self.surface = CsvSeries(self.out_dir / SURFACE_CSV, SURFACE_COLUMNS, append)
+        self.frames = FrameWriter(self.out_dir, resume=append) if case.output.frames else None
+        self.calls = 0
+        self.last_crest: tuple[float, float] = (math.nan, math.nan)
+
+    def __call__(self, sim) -> None:
+        P = sim.P
+        t = float(sim.t)
+        eta = self.probe.profile(P.x, P.y, P.n_fluid)
+        x_crest, eta_crest = self.probe.crest(eta)
+        self.last_crest = (x_crest, eta_crest)
+        self.crest.row((t, x_crest, eta_crest))
+        if self.gauge_x:
+            self.gauges.row([t, *self.probe.at(eta, self.gauge_x).tolist()])
+        else:
+            self.gauges.row([t])
+        good = np.isfinite(eta)
+        self.surface.rows((t, xi, ei) for xi, ei in zip(self.probe.x[good], eta[good]))
+        if self.frames is not None:
+            self.frames.write(t, P)
+        self.calls += 1
+
+    def close(self) -> None:
+        for w in (self.crest, self.gauges, self.surface):
+            w.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()

@@ -1,0 +1,1 @@
+"""Turning a validated case into particles: lattice, walls and dummy rows, initial waves."""

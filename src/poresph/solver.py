@@ -1,0 +1,254 @@
+"""The ISPH time loop: method.md section 3, step by step.
+
+``Simulation.step`` reads like the algorithm; the formulas live in ``physics/`` and
+``numerics/``. Observers (probes, writers) are called by ``run`` at output times and
+know nothing of the loop's internals beyond the particle arrays.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .case import Case, PPESource, TimeStepping
+from .numerics import integrate
+from .numerics.freesurface import density_surface, divergence_surface
+from .numerics.neighbours import NeighbourList
+from .numerics.shifting import apply_shift, fickian_shift
+from .numerics.ppe import (PressureSolver, assemble_laplacian, density_invariant_source,
+                           mixed_source, wall_neumann_source)
+from .physics import fluid
+from .physics.kernels import SUPPORT_RADIUS, lattice_position_divergence
+from .state import Particles
+
+
+class SimulationStopped(Exception):
+    """The run cannot go on; ``reason`` says why and what to try."""
+
+    def __init__(self, reason: str, step: int, t: float, particle: int | None = None):
+        super().__init__(reason)
+        self.reason = reason
+        self.step = step
+        self.t = t
+        self.particle = particle
+
+
+PHASES = ("neighbours", "ppe_assembly", "ppe_solve", "rest")
+
+
+@dataclass
+class Timers:
+    seconds: dict = field(default_factory=lambda: {k: 0.0 for k in PHASES})
+
+    def add(self, phase: str, since: float) -> float:
+        now = time.perf_counter()
+        self.seconds[phase] += now - since
+        return now
+
+
+class Simulation:
+    """State and workspace of one run; ``step()`` advances one time step."""
+
+    def __init__(self, case: Case, particles: Particles):
+        self.case = case
+        self.P = particles
+        self.t = 0.0
+        self.step_count = 0
+        self.dt = case.time.dt
+        dr = case.domain.particle_spacing
+        self.h = case.smoothing_length
+        self.kernel = case.sph.kernel.code
+        self.rho0 = case.fluid.density
+        self.gravity = np.array([0.0, -case.fluid.gravity])
+        P = particles
+        support = SUPPORT_RADIUS * self.h
+        self.all_fixed = bool(os.environ.get("NEUMANN"))
+        self.nu = P.n if self.all_fixed else P.n_rows  # PPE unknowns
+        self.neighbours = NeighbourList(support, case.sph.neighbour_skin * support,
+                                        n_rows=self.nu, n_moving=P.n_fluid)
+        self.solver = PressureSolver(case.ppe.tolerance, case.ppe.max_iterations)
+        self.timers = Timers()
+        self.ppe_iterations: list[int] = []
+        n = P.n
+        # workspace, allocated once
+        self.xs = P.x.copy()
+        self.ys = P.y.copy()
+        self.us = np.zeros(n)
+        self.vs = np.zeros(n)
+        self.ax = np.zeros(n)
+        self.ay = np.zeros(n)
+        self.gx = np.zeros(n)
+        self.gy = np.zeros(n)
+        self.rho_now = np.full(n, self.rho0)
+        self.rho_star = np.full(n, self.rho0)
+        self.rho_fixed = np.zeros(n)
+        # last pressure gradient, for the Laplacian's first-order correction; hydrostatic start
+        self.gpx = np.full(n, self.rho0 * self.gravity[0])
+        self.gpy = np.full(n, self.rho0 * self.gravity[1])
+        self.div = np.zeros(n)
+        self.rhs = np.zeros(self.nu)
+        self.coef = np.ones(n)
+        self.grad_scale = np.ones(n)
+        # the box particles must stay in: the tank walls, with room above them
+        L, H = case.domain.length, case.domain.height
+        self.box = (-3 * dr, L + 3 * dr, -3 * dr, H + max(H, 1.0))
+        self.diag_scale = 8.0 / (self.rho0 * dr * dr)
+        self.full_divergence = lattice_position_divergence(dr, self.h, self.kernel)
+
+    # -- time step -------------------------------------------------------------
+    def choose_dt(self) -> float:
+        ts = self.case.time
+        if ts.stepping is TimeStepping.FIXED:
+            return ts.dt
+        dr = self.case.domain.particle_spacing
+        umax = fluid.max_speed(self.P.u, self.P.v, self.P.n_fluid)
+        dt = ts.dt if umax == 0.0 else min(ts.dt, ts.courant * dr / umax)  # (21)
+        nu = self.case.fluid.viscosity / self.rho0
+        if nu > 0:
+            dt = min(dt, 0.125 * self.h * self.h / nu)  # viscous bound
+        return dt
+
+    def step(self) -> None:
+        P, h, k = self.P, self.h, self.kernel
+        nf, nr = P.n_fluid, P.n_rows
+        dt = self.choose_dt()
+        if not dt > 1e-9 * self.case.time.dt:
+            raise SimulationStopped(
+                f"time step collapsed to {dt:.3e} s (fastest particle too fast); "
+                "the flow has gone unstable: try a smaller time.dt or time.courant",
+                self.step_count, self.t)
+        self.dt = dt
+        tic = time.perf_counter()
+
+        # neighbours at r_t
+        self.neighbours.update(P.x, P.y)
+        tic = self.timers.add("neighbours", tic)
+        ptr, idx = self.neighbours.ptr, self.neighbours.idx
+
+        # density at r_t (5), then the predictor (6)-(8): a = g + nu lap u (9)
+        fluid.density_summation(P.x, P.y, P.mass, nr, nf, ptr, idx, h, k, self.rho_now,
+                                self.rho_fixed)
+        fluid.viscous_acceleration(P.x, P.y, P.u, P.v, P.mass, self.rho_now,
+                                   self.case.fluid.viscosity, nf, ptr, idx, h, k,
+                                   self.ax, self.ay)
+        self.ax[:nf] += self.gravity[0]
+        self.ay[:nf] += self.gravity[1]
+        integrate.predictor(P.x, P.y, P.u, P.v, self.ax, self.ay, dt, nf,
+                            self.us, self.vs, self.xs, self.ys)
+        tic = self.timers.add("rest", tic)
+
+        # intermediate density rho* at r* (5) and the free surface (20)
+        self.neighbours.update(self.xs, self.ys)
+        tic = self.timers.add("neighbours", tic)
+        ptr, idx = self.neighbours.ptr, self.neighbours.idx
+        fluid.density_summation(self.xs, self.ys, P.mass, nr, nf, ptr, idx, h, k,
+                                self.rho_star, self.rho_fixed)
+        if os.environ.get("DIVR"):
+            divergence_surface(self.xs, self.ys, P.mass, self.rho0, nf, nr, ptr, idx, h, k,
+                               self.full_divergence, float(os.environ.get("DIVR")), P.surface)
+        else:
+            density_surface(self.rho_star, self.rho_fixed, self.rho0,
+                            self.case.sph.free_surface_threshold, nr, P.surface)
+        nu = self.nu
+        if self.all_fixed:
+            P.surface[nr:] = P.surface[P.wall_of_dummy]
+
+        # pressure Poisson equation (11)
+        if self.case.ppe.source is PPESource.DENSITY_INVARIANT:
+            density_invariant_source(self.rho_star, self.rho0, dt, nf, nu, P.surface, self.rhs)
+        else:
+            nfrom = nf if os.environ.get("NEUMANN") else P.n
+            fluid.velocity_divergence(self.xs, self.ys, self.us, self.vs, P.mass,
+                                      self.rho_star, nu, nfrom, ptr, idx, h, k, self.div)
+            mixed_source(self.div, self.rho_now, self.rho0, dt, self.case.ppe.relaxation, nu,
+                         P.surface, self.rhs)
+        if os.environ.get("NEUMANN"):
+            wall_neumann_source(self.xs, self.ys, self.us, self.vs, P.mass, self.rho_star,
+                                self.coef, nf, nu, ptr, idx, P.surface, h, k, self.rho0,
+                                self.gravity[0], self.gravity[1], P.normal_x, P.normal_y, dt,
+                                self.rhs)
+        tic = self.timers.add("rest", tic)
+        wod = P.wall_of_dummy if os.environ.get("DUMMY_IN_PPE") else np.zeros(0, np.int64)
+        mat = assemble_laplacian(self.xs, self.ys, P.mass, self.rho_star, self.coef, nu, nf, ptr,
+                                 idx, P.surface, h, k, self.diag_scale, wod, self.rho0,
+                                 self.gravity[0], self.gravity[1], self.rhs,
+                                 nf if os.environ.get("LAPCORR") else 0, self.gpx, self.gpy)
+        tic = self.timers.add("ppe_assembly", tic)
+        x0 = np.where(P.surface[:nu], 0.0, P.p[:nu])
+        if os.environ.get("DIRECT"):
+            import scipy.sparse.linalg as spla
+            from .numerics.ppe import SolveStats
+            p_new = spla.spsolve(mat.tocsc(), self.rhs); stats = SolveStats(0, 0.0, True, False)
+        else:
+            p_new, stats = self.solver.solve(mat, self.rhs, x0)
+        tic = self.timers.add("ppe_solve", tic)
+        self.ppe_iterations.append(stats.iterations)
+        if not stats.converged:
+            raise SimulationStopped(
+                f"pressure Poisson solve did not converge in {stats.iterations} iterations "
+                f"(relative residual {stats.residual:.2e} > ppe.tolerance "
+                f"{self.case.ppe.tolerance:.1e}); try a smaller time step or a larger "
+                "ppe.max_iterations", self.step_count, self.t)
+        P.p[:nu] = p_new
+        if os.environ.get("CLAMP"):
+            np.maximum(P.p[:nu], 0.0, out=P.p[:nu])
+        if not self.all_fixed:
+            integrate.dummy_pressures(P.p, P.x, P.y, P.wall_of_dummy, P.surface, nr, self.rho0,
+                                      self.gravity[0], self.gravity[1])
+
+        # corrector (10), (12) and the position update (13)
+        fluid.pressure_gradient(self.xs, self.ys, P.p, P.mass, self.rho_star, self.rho0, nf, ptr, idx, h,
+                                k, self.case.sph.pressure_gradient.code, P.surface, self.gx,
+                                self.gy)
+        integrate.corrector(P.x, P.y, P.u, P.v, self.us, self.vs, self.gx, self.gy,
+                            self.grad_scale, dt, nf)
+        self.gpx[:nf] = self.gx[:nf] * self.rho0
+        self.gpy[:nf] = self.gy[:nf] * self.rho0
+        if os.environ.get("SHIFT"):
+            fickian_shift(P.x, P.y, P.u, P.v, P.mass, self.rho0, nf, ptr, idx, P.surface, h, k,
+                          float(os.environ["SHIFT"]), 0.2 * self.case.domain.particle_spacing,
+                          self.ax, self.ay)
+            apply_shift(P.x, P.y, P.u, P.v, P.mass, self.rho0, nf, ptr, idx, h, k, self.ax,
+                        self.ay, self.us, self.vs)
+        P.rho[:nr] = self.rho_star[:nr]
+        self.t += dt
+        self.step_count += 1
+        bad, why = integrate.first_bad_particle(P.x, P.y, P.u, P.v, P.p, nf, nr, *self.box)
+        self.timers.add("rest", tic)
+        if bad >= 0:
+            what = "a non-finite value (NaN or inf)" if why == 1 else "left the tank"
+            raise SimulationStopped(
+                f"particle {P.ids[bad]} at ({P.x[bad]:.4g}, {P.y[bad]:.4g}) m has {what}; "
+                "the run went unstable: try a smaller time.dt (or time.courant)",
+                self.step_count, self.t, int(P.ids[bad]))
+
+    # -- driver ----------------------------------------------------------------
+    def output_times(self) -> np.ndarray:
+        c = self.case
+        n = int(math.floor(c.time.end / c.output.interval + 1e-9))
+        times = set(np.round(np.arange(n + 1) * c.output.interval, 12).tolist())
+        times.update(t for t in c.output.comparison_times if t <= c.time.end + 1e-12)
+        times.add(round(c.time.end, 12))
+        return np.array(sorted(times))
+
+    def run(self, observers=(), progress=None) -> None:
+        """Advance to time.end, calling each observer at every output time."""
+        targets = self.output_times()
+        k = int(np.searchsorted(targets, self.t - 1e-9))
+        end = self.case.time.end
+        if k < len(targets) and abs(targets[k] - self.t) < 1e-9:
+            for obs in observers:
+                obs(self)
+            k += 1
+        while self.t < end - 1e-9:
+            self.step()
+            if progress is not None:
+                progress(self)
+            if k < len(targets) and self.t >= targets[k] - 0.5 * self.dt:
+                for obs in observers:
+                    obs(self)
+                k += 1

@@ -1,0 +1,60 @@
+"""Particle data as a structure of arrays.
+
+Particles are stored in three contiguous blocks: fluid [0, n_fluid), wall
+[n_fluid, n_fluid + n_wall) and dummy [n_fluid + n_wall, n). The PPE unknowns are the
+first ``n_rows = n_fluid + n_wall`` particles, so a particle's index is its unknown index.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+class Kind(enum.IntEnum):
+    FLUID = 0
+    WALL = 1
+    DUMMY = 2
+
+
+@dataclass
+class Particles:
+    x: np.ndarray
+    y: np.ndarray
+    u: np.ndarray
+    v: np.ndarray
+    p: np.ndarray
+    rho: np.ndarray
+    mass: np.ndarray
+    kind: np.ndarray  # int8, Kind
+    n_fluid: int
+    n_wall: int
+    wall_of_dummy: np.ndarray  # for each dummy, the index of the wall particle it stands behind
+    normal_x: np.ndarray = field(default=None)  # unit wall normal into the water, per fixed particle
+    normal_y: np.ndarray = field(default=None)
+    surface: np.ndarray = field(default=None)  # bool, free-surface flag of the last step
+    porosity: np.ndarray = field(default=None)  # porosity field at the particles (1 in water)
+    ids: np.ndarray = field(default=None)  # stable particle ids (output order)
+
+    def __post_init__(self):
+        n = self.x.shape[0]
+        if self.surface is None:
+            self.surface = np.zeros(n, np.bool_)
+        if self.porosity is None:
+            self.porosity = np.ones(n, np.float64)
+        if self.ids is None:
+            self.ids = np.arange(n, dtype=np.int64)
+
+    @property
+    def n(self) -> int:
+        return int(self.x.shape[0])
+
+    @property
+    def n_rows(self) -> int:
+        return self.n_fluid + self.n_wall
+
+    @property
+    def n_dummy(self) -> int:
+        return self.n - self.n_rows

@@ -1,0 +1,177 @@
+"""Comparison of a run's probe files with the analytic solitary wave (method.md (25)).
+
+The metrics (all dimensionless except the position error, in m):
+
+- ``crest_height_error_max``: max over 0.1 <= t <= min(1.2, t_end) of |eta_crest - a| / a;
+  NaN (null in metrics.json) when no output time falls in that window;
+- ``crest_position_error_m``: |x_crest - (x0 + c t)| at the last comparison time
+  (``output.comparison_times``, or the last output time when there are none);
+- ``profile_rms_over_a``: {repr(t): RMS of eta - eta_theory over |x - x_crest| < 1 m,
+  divided by a} at each comparison time (same fallback), with x_crest the measured crest
+  at that time.
+
+The computations are pure functions of arrays; ``solitary_metrics`` reads the CSV files
+of an output folder and returns the metrics and the time series the plots need.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .output.writers import CREST_CSV, SURFACE_CSV
+from .physics.theory import solitary_celerity, solitary_elevation
+
+HEIGHT_WINDOW = (0.1, 1.2)  # s
+PROFILE_HALF_WIDTH = 1.0  # m
+TIME_MATCH = 1e-6  # s; output times are written with 12 significant digits
+
+
+# --- reading ---------------------------------------------------------------------------
+
+
+def read_csv(path: str | Path) -> dict[str, np.ndarray]:
+    """Columns of a numeric CSV file with a header row, as float arrays."""
+    with open(path, newline="", encoding="utf-8") as f:
+        reader = csv.reader(f)
+        try:
+            header = next(reader)
+        except StopIteration:
+            raise ValueError(f"{path}: empty file, no header row") from None
+        rows = [r for r in reader if r]
+    data = np.array([[float(v) for v in r] for r in rows], dtype=np.float64).reshape(
+        len(rows), len(header))
+    return {name: data[:, k].copy() for k, name in enumerate(header)}
+
+
+def read_surface(path: str | Path) -> list[tuple[float, np.ndarray, np.ndarray]]:
+    """surface.csv as [(t, x, eta)], one entry per output time, in time order."""
+    cols = read_csv(path)
+    t, x, eta = cols["t"], cols["x"], cols["eta"]
+    if t.size == 0:
+        return []
+    times = np.unique(t)
+    out = []
+    for k, tk in enumerate(times):
+        sel = t == tk
+        order = np.argsort(x[sel])
+        out.append((float(tk), x[sel][order], eta[sel][order]))
+    return out
+
+
+# --- pure metrics ----------------------------------------------------------------------
+
+
+def time_key(t: float) -> str:
+    """Key of a comparison time in the metrics: repr of the float, e.g. '0.1'."""
+    return repr(float(t))
+
+
+def nearest_index(times: np.ndarray, t: float, tol: float = TIME_MATCH) -> int | None:
+    """Index of the sample at time t (within tol), or None."""
+    times = np.asarray(times, dtype=np.float64)
+    if times.size == 0:
+        return None
+    k = int(np.argmin(np.abs(times - t)))
+    return k if abs(times[k] - t) <= tol else None
+
+
+def crest_height_error_max(t, eta_crest, amplitude: float, t_end: float,
+                           window: tuple[float, float] = HEIGHT_WINDOW) -> float:
+    """max |eta_crest - a| / a over window[0] <= t <= min(window[1], t_end); NaN if empty."""
+    t = np.asarray(t, dtype=np.float64)
+    eta_crest = np.asarray(eta_crest, dtype=np.float64)
+    hi = min(window[1], t_end)
+    sel = (t >= window[0] - TIME_MATCH) & (t <= hi + TIME_MATCH) & np.isfinite(eta_crest)
+    if not np.any(sel):
+        return math.nan
+    return float(np.max(np.abs(eta_crest[sel] - amplitude)) / amplitude)
+
+
+def theory_crest_position(t, crest_x: float, celerity: float):
+    """x0 + c t [m]."""
+    return crest_x + celerity * np.asarray(t, dtype=np.float64)
+
+
+def crest_position_error(t, x_crest, t_compare: float, crest_x: float,
+                         celerity: float) -> float:
+    """|x_crest - (x0 + c t)| at the sample nearest t_compare [m]; NaN if none matches."""
+    k = nearest_index(t, t_compare)
+    if k is None:
+        return math.nan
+    t = np.asarray(t, dtype=np.float64)
+    return float(abs(np.asarray(x_crest, dtype=np.float64)[k]
+                     - theory_crest_position(t[k], crest_x, celerity)))
+
+
+def profile_rms_over_a(x, eta, eta_theory, x_crest: float, amplitude: float,
+                       half_width: float = PROFILE_HALF_WIDTH) -> float:
+    """RMS of eta - eta_theory over |x - x_crest| < half_width (finite values), over a."""
+    x = np.asarray(x, dtype=np.float64)
+    diff = np.asarray(eta, dtype=np.float64) - np.asarray(eta_theory, dtype=np.float64)
+    sel = (np.abs(x - x_crest) < half_width) & np.isfinite(diff)
+    if not np.any(sel) or not math.isfinite(x_crest):
+        return math.nan
+    return float(np.sqrt(np.mean(diff[sel] ** 2)) / amplitude)
+
+
+# --- a run's folder --------------------------------------------------------------------
+
+
+def comparison_times(case, output_times) -> list[float]:
+    """The case's comparison times within the run, or the last output time if none."""
+    t_end = case.time.end
+    times = [float(t) for t in case.output.comparison_times if t <= t_end + 1e-12]
+    if not times and len(output_times):
+        times = [float(np.max(output_times))]
+    return sorted(times)
+
+
+def solitary_metrics(case, out_dir: str | Path) -> tuple[dict, dict]:
+    """(metrics, series) of a solitary-wave run from crest.csv and surface.csv.
+
+    ``series`` holds what the plots draw: t, x_crest, eta_crest, x_theory (x0 + c t),
+    amplitude, depth, celerity, crest_x, gravity and ``profiles``: [(t, x, eta,
+    eta_theory)] at the comparison times.
+    """
+    out_dir = Path(out_dir)
+    a = case.wave.amplitude
+    d = case.domain.water_depth
+    g = case.fluid.gravity
+    x0 = case.wave.crest_x
+    c = solitary_celerity(a, d, g)
+    crest = read_csv(out_dir / CREST_CSV)
+    t, xc, ec = crest["t"], crest["x_crest"], crest["eta_crest"]
+    surfaces = read_surface(out_dir / SURFACE_CSV) if (out_dir / SURFACE_CSV).is_file() else []
+    t_cmp = comparison_times(case, t)
+
+    profiles = []
+    rms = {}
+    for tk in t_cmp:
+        match = [s for s in surfaces if abs(s[0] - tk) <= TIME_MATCH]
+        k = nearest_index(t, tk)
+        if not match or k is None:
+            rms[time_key(tk)] = math.nan
+            continue
+        _, xs, eta = match[0]
+        theory = solitary_elevation(xs, tk, a, d, x0, g)
+        profiles.append((tk, xs, eta, theory))
+        rms[time_key(tk)] = profile_rms_over_a(xs, eta, theory, xc[k], a)
+
+    metrics = {
+        "crest_height_error_max": crest_height_error_max(t, ec, a, case.time.end),
+        "crest_position_error_m": (crest_position_error(t, xc, t_cmp[-1], x0, c)
+                                   if t_cmp else math.nan),
+        "profile_rms_over_a": rms,
+        "celerity_theory": c,
+    }
+    series = {
+        "t": t, "x_crest": xc, "eta_crest": ec,
+        "x_theory": theory_crest_position(t, x0, c),
+        "amplitude": a, "depth": d, "celerity": c, "crest_x": x0, "gravity": g,
+        "profiles": profiles,
+    }
+    return metrics, series
