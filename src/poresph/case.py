@@ -40,6 +40,20 @@ class PPESource(enum.Enum):
     MIXED = "mixed"  # div u*/dt + alpha (rho0 - rho)/(rho0 dt^2), Asai et al. 2012
 
 
+class WallPressure(enum.Enum):
+    # every fixed particle (wall and dummy rows) is a PPE unknown with a Neumann row
+    # dp/dn = rho (g - a*).n; stable at the contact line (docs/numerics.md)
+    NEUMANN = "neumann"
+    # the paper (method.md 4, 9): wall row in the PPE with the fluid's source, dummies
+    # copy the pressure of the wall particle they stand behind plus rho g dy
+    MIRROR = "mirror"
+
+
+class FreeSurfaceRule(enum.Enum):
+    DENSITY = "density"  # method.md (20): rho* < beta rho0 (fluid part of the sum)
+    DIVERGENCE = "divergence"  # div r < beta * (lattice value), Lee et al. 2008
+
+
 class TimeStepping(enum.Enum):
     FIXED = "fixed"
     COURANT = "courant"  # method.md (21) plus the viscous bound
@@ -86,14 +100,28 @@ class SPH(_Section):
     pressure_gradient: PressureGradient = Field(
         PressureGradient.SYMMETRIC,
         description="grad p form in the corrector: symmetric (Shao & Lo), difference, corrected (Bonet & Lok)")
-    free_surface_threshold: float = Field(0.98, gt=0, lt=1, description="beta of (20): free surface where rho* < beta rho0 [-]")
+    free_surface: FreeSurfaceRule = Field(
+        FreeSurfaceRule.DENSITY, description="free-surface test: density (20) or divergence (div r)")
+    free_surface_threshold: float = Field(0.98, gt=0, lt=1, description="beta: free surface where rho* < beta rho0 (density) or div r < beta (div r of a full lattice) (divergence) [-]")
+    wall_pressure: WallPressure = Field(
+        WallPressure.NEUMANN,
+        description="wall/dummy pressure: neumann (all fixed particles solved with dp/dn rows) or mirror (the paper: dummies copy their wall particle)")
+    shifting: float = Field(0.0, ge=0, le=10, description="Fickian particle-shifting coefficient (Lind et al. 2012); 0 = off [-]")
     neighbour_skin: float = Field(0.1, ge=0, le=1, description="Verlet skin as a fraction of the support 2h; 0 rebuilds every call [-]")
+
+
+class WaveVelocity(enum.Enum):
+    PAPER = "paper"  # method.md (26): u = eta sqrt(g/d), v = 0
+    DIVERGENCE_FREE = "divergence_free"  # u = c eta/(d+eta), v = -y du/dx (theory.py)
 
 
 class Wave(_Section):
     kind: WaveKind = Field(WaveKind.NONE, description="initial wave: none or solitary (Boussinesq, (25)-(26))")
     amplitude: float = Field(0.0, ge=0, description="solitary-wave amplitude a above still water [m]")
     crest_x: float = Field(0.0, description="initial crest position x0 [m]")
+    velocity: WaveVelocity = Field(
+        WaveVelocity.PAPER,
+        description="initial velocity: paper ((26), depth-uniform u, v = 0) or divergence_free (Boussinesq u = c eta/(d+eta), v = -y du/dx)")
 
 
 class Time(_Section):
@@ -108,6 +136,10 @@ class PPE(_Section):
     relaxation: float = Field(0.05, ge=0, le=1, description="alpha of the mixed source [-]")
     tolerance: float = Field(1.0e-6, gt=0, lt=1, description="relative residual of the CG solve [-]")
     max_iterations: int = Field(200, ge=1, description="iteration cap of the CG solve [-]")
+    clamp_negative: bool = Field(
+        True, description="set negative pressures to zero after the solve (no tension: stops sub-surface voids)")
+    laplacian_correction: bool = Field(
+        False, description="first-order correction of the SPH Laplacian with the last pressure gradient")
 
 
 class Output(_Section):

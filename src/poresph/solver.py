@@ -8,13 +8,12 @@ know nothing of the loop's internals beyond the particle arrays.
 from __future__ import annotations
 
 import math
-import os
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from .case import Case, PPESource, TimeStepping
+from .case import Case, FreeSurfaceRule, PPESource, TimeStepping, WallPressure
 from .numerics import integrate
 from .numerics.freesurface import density_surface, divergence_surface
 from .numerics.neighbours import NeighbourList
@@ -66,7 +65,7 @@ class Simulation:
         self.gravity = np.array([0.0, -case.fluid.gravity])
         P = particles
         support = SUPPORT_RADIUS * self.h
-        self.all_fixed = bool(os.environ.get("NEUMANN"))
+        self.all_fixed = case.sph.wall_pressure is WallPressure.NEUMANN
         self.nu = P.n if self.all_fixed else P.n_rows  # PPE unknowns
         self.neighbours = NeighbourList(support, case.sph.neighbour_skin * support,
                                         n_rows=self.nu, n_moving=P.n_fluid)
@@ -96,6 +95,7 @@ class Simulation:
         # the box particles must stay in: the tank walls, with room above them
         L, H = case.domain.length, case.domain.height
         self.box = (-3 * dr, L + 3 * dr, -3 * dr, H + max(H, 1.0))
+        self._no_map = np.zeros(0, np.int64)  # dummies are PPE unknowns or mirrored, never mapped
         self.diag_scale = 8.0 / (self.rho0 * dr * dr)
         self.full_divergence = lattice_position_divergence(dr, self.h, self.kernel)
 
@@ -147,12 +147,13 @@ class Simulation:
         ptr, idx = self.neighbours.ptr, self.neighbours.idx
         fluid.density_summation(self.xs, self.ys, P.mass, nr, nf, ptr, idx, h, k,
                                 self.rho_star, self.rho_fixed)
-        if os.environ.get("DIVR"):
+        sph = self.case.sph
+        if sph.free_surface is FreeSurfaceRule.DIVERGENCE:
             divergence_surface(self.xs, self.ys, P.mass, self.rho0, nf, nr, ptr, idx, h, k,
-                               self.full_divergence, float(os.environ.get("DIVR")), P.surface)
+                               self.full_divergence, sph.free_surface_threshold, P.surface)
         else:
             density_surface(self.rho_star, self.rho_fixed, self.rho0,
-                            self.case.sph.free_surface_threshold, nr, P.surface)
+                            sph.free_surface_threshold, nr, P.surface)
         nu = self.nu
         if self.all_fixed:
             P.surface[nr:] = P.surface[P.wall_of_dummy]
@@ -161,30 +162,25 @@ class Simulation:
         if self.case.ppe.source is PPESource.DENSITY_INVARIANT:
             density_invariant_source(self.rho_star, self.rho0, dt, nf, nu, P.surface, self.rhs)
         else:
-            nfrom = nf if os.environ.get("NEUMANN") else P.n
+            nfrom = nf if self.all_fixed else P.n
             fluid.velocity_divergence(self.xs, self.ys, self.us, self.vs, P.mass,
                                       self.rho_star, nu, nfrom, ptr, idx, h, k, self.div)
             mixed_source(self.div, self.rho_now, self.rho0, dt, self.case.ppe.relaxation, nu,
                          P.surface, self.rhs)
-        if os.environ.get("NEUMANN"):
+        if self.all_fixed:
             wall_neumann_source(self.xs, self.ys, self.us, self.vs, P.mass, self.rho_star,
                                 self.coef, nf, nu, ptr, idx, P.surface, h, k, self.rho0,
                                 self.gravity[0], self.gravity[1], P.normal_x, P.normal_y, dt,
                                 self.rhs)
         tic = self.timers.add("rest", tic)
-        wod = P.wall_of_dummy if os.environ.get("DUMMY_IN_PPE") else np.zeros(0, np.int64)
+        ppe = self.case.ppe
         mat = assemble_laplacian(self.xs, self.ys, P.mass, self.rho_star, self.coef, nu, nf, ptr,
-                                 idx, P.surface, h, k, self.diag_scale, wod, self.rho0,
+                                 idx, P.surface, h, k, self.diag_scale, self._no_map, self.rho0,
                                  self.gravity[0], self.gravity[1], self.rhs,
-                                 nf if os.environ.get("LAPCORR") else 0, self.gpx, self.gpy)
+                                 nf if ppe.laplacian_correction else 0, self.gpx, self.gpy)
         tic = self.timers.add("ppe_assembly", tic)
         x0 = np.where(P.surface[:nu], 0.0, P.p[:nu])
-        if os.environ.get("DIRECT"):
-            import scipy.sparse.linalg as spla
-            from .numerics.ppe import SolveStats
-            p_new = spla.spsolve(mat.tocsc(), self.rhs); stats = SolveStats(0, 0.0, True, False)
-        else:
-            p_new, stats = self.solver.solve(mat, self.rhs, x0)
+        p_new, stats = self.solver.solve(mat, self.rhs, x0)
         tic = self.timers.add("ppe_solve", tic)
         self.ppe_iterations.append(stats.iterations)
         if not stats.converged:
@@ -194,7 +190,7 @@ class Simulation:
                 f"{self.case.ppe.tolerance:.1e}); try a smaller time step or a larger "
                 "ppe.max_iterations", self.step_count, self.t)
         P.p[:nu] = p_new
-        if os.environ.get("CLAMP"):
+        if ppe.clamp_negative:
             np.maximum(P.p[:nu], 0.0, out=P.p[:nu])
         if not self.all_fixed:
             integrate.dummy_pressures(P.p, P.x, P.y, P.wall_of_dummy, P.surface, nr, self.rho0,
@@ -208,9 +204,9 @@ class Simulation:
                             self.grad_scale, dt, nf)
         self.gpx[:nf] = self.gx[:nf] * self.rho0
         self.gpy[:nf] = self.gy[:nf] * self.rho0
-        if os.environ.get("SHIFT"):
+        if sph.shifting > 0:
             fickian_shift(P.x, P.y, P.u, P.v, P.mass, self.rho0, nf, ptr, idx, P.surface, h, k,
-                          float(os.environ["SHIFT"]), 0.2 * self.case.domain.particle_spacing,
+                          sph.shifting, 0.2 * self.case.domain.particle_spacing,
                           self.ax, self.ay)
             apply_shift(P.x, P.y, P.u, P.v, P.mass, self.rho0, nf, ptr, idx, h, k, self.ax,
                         self.ay, self.us, self.vs)

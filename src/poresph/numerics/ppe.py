@@ -254,8 +254,7 @@ def _axpy_norm(alpha, d, q, x, r):
 
 class _Level:
     def __init__(self, A, P=None):
-        A = A.tocsr()
-        self.A = (A.indptr.astype(np.int64), A.indices.astype(np.int32), A.data.astype(np.float64))
+        self.set_matrix(A)
         self.n = A.shape[0]
         if P is not None:
             P = P.tocsr()
@@ -267,6 +266,10 @@ class _Level:
         self.b = np.zeros(self.n)
         self.r = np.zeros(self.n)
 
+    def set_matrix(self, A) -> None:
+        A = A.tocsr()
+        self.A = (A.indptr.astype(np.int64), A.indices.astype(np.int32), A.data.astype(np.float64))
+
 
 class MultigridPreconditioner:
     """A symmetric V-cycle (Gauss-Seidel forward before, backward after) over a pyamg
@@ -276,12 +279,23 @@ class MultigridPreconditioner:
         ml = pyamg.smoothed_aggregation_solver(
             mat, symmetry="symmetric", max_coarse=300, strength=("symmetric", {"theta": 0.0}),
             smooth=("jacobi", {"omega": 4.0 / 3.0}))
+        self._P = [lvl.P.tocsr() for lvl in ml.levels[:-1]]
+        self._R = [P.T.tocsr() for P in self._P]
         self.levels = []
         for k, lvl in enumerate(ml.levels):
             last = k == len(ml.levels) - 1
             self.levels.append(_Level(lvl.A, None if last else lvl.P))
-        coarse = ml.levels[-1].A.toarray()
-        self.coarse_inv = np.linalg.pinv(coarse)
+        self.coarse_inv = np.linalg.pinv(ml.levels[-1].A.toarray())
+
+    def refresh(self, mat) -> None:
+        """Keep the prolongators, take the new fine matrix and rebuild the coarse ones by
+        Galerkin products R A P: a few sparse products instead of a new aggregation."""
+        A = mat.tocsr()
+        self.levels[0].set_matrix(A)
+        for k, (P, R) in enumerate(zip(self._P, self._R)):
+            A = (R @ A @ P).tocsr()
+            self.levels[k + 1].set_matrix(A)
+        self.coarse_inv = np.linalg.pinv(A.toarray())
 
     def apply(self, r: np.ndarray, out: np.ndarray) -> None:
         top = self.levels[0]
@@ -316,7 +330,7 @@ class PressureSolver:
     """
 
     def __init__(self, tolerance: float, max_iterations: int, rebuild_factor: float = 2.0,
-                 max_reuse: int = 100):
+                 max_reuse: int = 50):
         self.tolerance = float(tolerance)
         self.max_iterations = int(max_iterations)
         self.rebuild_factor = float(rebuild_factor)
@@ -338,19 +352,24 @@ class PressureSolver:
         if self._pre is None or self._n != mat.shape[0] or self._uses >= self.max_reuse:
             self._build(mat)
             rebuilt = True
-        p, its, res = self._cg(mat, rhs, x0)
-        if not rebuilt and (res > self.tolerance or (
-                self._fresh_iterations is not None
-                and its > self.rebuild_factor * self._fresh_iterations + 10)):
+        else:
+            self._pre.refresh(mat)
+        cap = self.max_iterations
+        if not rebuilt and self._fresh_iterations is not None:
+            # a stale hierarchy gets a budget; past it, building a new one is cheaper
+            cap = min(cap, int(self.rebuild_factor * self._fresh_iterations) + 10)
+        p, its, res = self._cg(mat, rhs, x0, cap)
+        if not rebuilt and res > self.tolerance:
             self._build(mat)
             rebuilt = True
-            p, its, res = self._cg(mat, rhs, x0)
+            p, its2, res = self._cg(mat, rhs, p, self.max_iterations)
+            its += its2
         if rebuilt:
             self._fresh_iterations = its
         self._uses += 1
         return p, SolveStats(its, res, res <= self.tolerance, rebuilt)
 
-    def _cg(self, mat, rhs, x0):
+    def _cg(self, mat, rhs, x0, max_iterations):
         A = (mat.indptr.astype(np.int64), mat.indices, mat.data)
         bnorm = float(np.sqrt(rhs @ rhs))
         if bnorm == 0.0:
@@ -367,7 +386,7 @@ class PressureSolver:
         d = z.copy()
         rz = float(r @ z)
         its = 0
-        while its < self.max_iterations:
+        while its < max_iterations:
             _spmv(*A, d, q)
             dq = float(d @ q)
             if dq <= 0.0:

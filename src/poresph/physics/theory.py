@@ -27,6 +27,23 @@ def solitary_velocity(eta, depth, gravity):
     return np.asarray(eta) * np.sqrt(gravity / depth)
 
 
+def solitary_velocity_divergence_free(x, y, t, amplitude, depth, crest_x, gravity):
+    """Depth-averaged Boussinesq kinematics of the solitary wave (25), divergence-free.
+
+    u = c eta / (d + eta) (the wave's flux c eta spread over the local depth) and
+    v = -y du/dx (continuity), y above the floor. Unlike (26) this field satisfies
+    div u = 0, so the first projection does not remove part of its energy. [m/s]
+    """
+    k = solitary_wavenumber(amplitude, depth)
+    c = solitary_celerity(amplitude, depth, gravity)
+    xi = k * (np.asarray(x) - crest_x - c * t)
+    eta = amplitude / np.cosh(xi) ** 2
+    eta_x = -2.0 * k * eta * np.tanh(xi)
+    u = c * eta / (depth + eta)
+    du_dx = c * depth * eta_x / (depth + eta) ** 2
+    return u, -np.asarray(y) * du_dx
+
+
 def damped_height_ratio(x, incident_height, depth, bed_thickness, conductivity, gravity):
     """method.md (27)-(28), Huang et al. 2003: solitary-wave height over a porous bed.
 

@@ -11,9 +11,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..case import Case, WaveKind
+from ..case import Case, WaveKind, WaveVelocity
 from ..physics.kernels import lattice_kernel_sum
-from ..physics.theory import solitary_elevation, solitary_velocity
+from ..physics.theory import (solitary_elevation, solitary_velocity,
+                              solitary_velocity_divergence_free)
 from ..state import Kind, Particles
 
 WALL_LAYERS = 1
@@ -93,7 +94,12 @@ def build_particles(case: Case) -> Particles:
     level = water_level(case, xf)
     if case.wave.kind is WaveKind.SOLITARY:
         eta = level - case.domain.water_depth
-        u[:n_fluid] = solitary_velocity(eta, case.domain.water_depth, g)  # method.md (26)
+        w = case.wave
+        if w.velocity is WaveVelocity.PAPER:
+            u[:n_fluid] = solitary_velocity(eta, case.domain.water_depth, g)  # method.md (26)
+        else:
+            u[:n_fluid], v[:n_fluid] = solitary_velocity_divergence_free(
+                xf, yf, 0.0, w.amplitude, case.domain.water_depth, w.crest_x, g)
     # hydrostatic start for the warm start of the first PPE solve
     p = np.zeros(n)
     p[:n_fluid] = rho0 * g * np.maximum(_column_top(xf, yf, dr) + 0.5 * dr - yf, 0.0)
