@@ -119,6 +119,8 @@ class Wave(_Section):
     kind: WaveKind = Field(WaveKind.NONE, description="initial wave: none or solitary (Boussinesq, (25)-(26))")
     amplitude: float = Field(0.0, ge=0, description="solitary-wave amplitude a above still water [m]")
     crest_x: float = Field(0.0, description="initial crest position x0 [m]")
+    depth: float | None = Field(
+        None, gt=0, description="water depth the wave travels on (h0 over a porous bed); default domain.water_depth [m]")
     velocity: WaveVelocity = Field(
         WaveVelocity.PAPER,
         description="initial velocity: paper ((26), depth-uniform u, v = 0) or divergence_free (Boussinesq u = c eta/(d+eta), v = -y du/dx)")
@@ -140,6 +142,79 @@ class PPE(_Section):
         True, description="set negative pressures to zero after the solve (no tension: stops sub-surface voids)")
     laplacian_correction: bool = Field(
         False, description="first-order correction of the SPH Laplacian with the last pressure gradient")
+
+
+class PorousModel(enum.Enum):
+    # method.md (17) with the interface matching (22)-(24), as the paper writes it
+    PAPER = "paper"
+    # Darcy velocity everywhere, porosity ramped across a band of width B, no matching
+    VOLUME_AVERAGED = "volume_averaged"
+
+
+class Closure(enum.Enum):
+    HUANG_VAN_GENT = "huang_van_gent"  # k_p from (18), c_f from (19): porosity, grain_diameter
+    DIRECT = "direct"  # permeability and friction given
+    OLAFLOW = "olaflow"  # Engelund / Van Gent a, b, c, D50, porosity, KC
+
+
+class Material(_Section):
+    """A porous material; the closure says which keys are used (physics/porous.py)."""
+
+    closure: Closure = Field(Closure.HUANG_VAN_GENT, description="huang_van_gent, direct or olaflow")
+    porosity: float = Field(gt=0, le=1, description="porosity n_w, in (0, 1] [-]")
+    grain_diameter: float | None = Field(None, gt=0, description="grain diameter d (D50 for olaflow) [m]")
+    permeability: float | None = Field(None, gt=0, description="intrinsic permeability k_p, closure direct [m2]")
+    friction: float | None = Field(None, ge=0, description="nonlinear friction coefficient c_f, closure direct [-]")
+    a: float | None = Field(None, ge=0, description="olaFlow linear coefficient a [-]")
+    b: float | None = Field(None, ge=0, description="olaFlow nonlinear coefficient b [-]")
+    c: float = Field(0.0, ge=0, description="olaFlow added-mass coefficient c (reported, not modelled) [-]")
+    kc: float = Field(0.0, ge=0, description="olaFlow Keulegan-Carpenter number KC; 0 = steady (no KC term) [-]")
+
+    @model_validator(mode="after")
+    def _keys(self):
+        need = {Closure.HUANG_VAN_GENT: ("grain_diameter",),
+                Closure.DIRECT: ("permeability", "friction"),
+                Closure.OLAFLOW: ("a", "b", "grain_diameter")}[self.closure]
+        for key in need:
+            if getattr(self, key) is None:
+                raise ValueError(f"{key}: required by closure = \"{self.closure.value}\"; "
+                                 f"give it, or choose another closure")
+        if self.porosity >= 1.0 and self.closure is not Closure.DIRECT:
+            raise ValueError("porosity: 1 means no skeleton; use a value in (0, 1)")
+        return self
+
+
+class Zone(_Section):
+    """A porous zone: a rectangle (x, y ranges) or a polygon (points)."""
+
+    name: str = Field("zone", description="label for the log")
+    x: tuple[float, float] | None = Field(None, description="x range of a rectangle [m]")
+    y: tuple[float, float] | None = Field(None, description="y range of a rectangle above the floor [m]")
+    points: list[tuple[float, float]] | None = Field(None, description="polygon vertices [[x, y], ...] [m]")
+    material: Material
+
+    @model_validator(mode="after")
+    def _shape(self):
+        if (self.points is None) == (self.x is None or self.y is None):
+            raise ValueError("give either x and y (a rectangle) or points (a polygon), not both")
+        if self.points is not None and len(self.points) < 3:
+            raise ValueError("points: a polygon needs at least 3 vertices")
+        if self.x is not None and not (self.x[1] > self.x[0] and self.y[1] > self.y[0]):
+            raise ValueError("x, y: ranges must be increasing, e.g. x = [1.0, 3.0]")
+        return self
+
+    def polygon(self):
+        from .geometry.zones import rectangle
+        import numpy as np
+        if self.points is not None:
+            return np.array(self.points, dtype=float)
+        return rectangle(self.x, self.y)
+
+
+class Porous(_Section):
+    model: PorousModel = Field(PorousModel.PAPER, description="paper ((17) + matching (22)-(24)) or volume_averaged")
+    interface_width: float | None = Field(None, gt=0, description="width B of the interface layer; default dr [m]")
+    zones: list[Zone] = Field(default_factory=list, description="porous zones ([[porous.zones]])")
 
 
 class Output(_Section):
@@ -166,6 +241,7 @@ class Case(_Section):
     wave: Wave = Field(default_factory=Wave)
     time: Time
     ppe: PPE = Field(default_factory=PPE)
+    porous: Porous = Field(default_factory=Porous)
     output: Output = Field(default_factory=Output)
     gauges: Gauges = Field(default_factory=Gauges)
 
@@ -178,9 +254,12 @@ class Case(_Section):
         if self.wave.kind is WaveKind.SOLITARY:
             if self.domain.water_depth <= 0:
                 raise ValueError("domain.water_depth: a solitary wave needs water; set it > 0")
+            if self.wave.depth is not None and self.wave.depth > self.domain.water_depth:
+                raise ValueError("wave.depth: larger than domain.water_depth; it is the depth "
+                                 "above the bed, at most the still-water depth")
             if self.wave.amplitude <= 0:
                 raise ValueError("wave.amplitude: must be > 0 for a solitary wave")
-            ratio = self.wave.amplitude / self.domain.water_depth
+            ratio = self.wave.amplitude / self.wave_depth
             if ratio > 0.78:
                 raise ValueError(
                     f"wave.amplitude: a/d = {ratio:.2f} exceeds the breaking limit 0.78 "
@@ -188,6 +267,12 @@ class Case(_Section):
             if not 0.0 <= self.wave.crest_x <= self.domain.length:
                 raise ValueError(
                     f"wave.crest_x: {self.wave.crest_x} m is outside the tank [0, {self.domain.length}] m")
+        L, H = self.domain.length, self.domain.height
+        for k, zone in enumerate(self.porous.zones):
+            poly = zone.polygon()
+            if poly[:, 0].min() < -1e-9 or poly[:, 0].max() > L + 1e-9 or poly[:, 1].min() < -1e-9:
+                raise ValueError(f"porous.zones.{k}: zone {zone.name!r} reaches outside the tank "
+                                 f"(x in [0, {L}] m, y >= 0); move it inside")
         for k, gx in enumerate(self.gauges.x):
             if not 0.0 <= gx <= self.domain.length:
                 raise ValueError(
@@ -196,13 +281,23 @@ class Case(_Section):
 
     # convenience -------------------------------------------------------------
     @property
+    def wave_depth(self) -> float:
+        """Depth of the water the wave travels on: h0 above a bed, else the still depth."""
+        return self.wave.depth if self.wave.depth is not None else self.domain.water_depth
+
+    @property
+    def bed_level(self) -> float:
+        """Height of the bed top above the tank floor (0 without a bed)."""
+        return self.domain.water_depth - self.wave_depth
+
+    @property
     def smoothing_length(self) -> float:
         return self.sph.smoothing_ratio * self.domain.particle_spacing
 
     def warnings(self) -> list[str]:
         out = []
         if self.wave.kind is WaveKind.SOLITARY:
-            ratio = self.wave.amplitude / self.domain.water_depth
+            ratio = self.wave.amplitude / self.wave_depth
             if ratio > 0.5:
                 out.append(f"wave.amplitude: a/d = {ratio:.2f} > 0.5, outside the comfort of the "
                            "Boussinesq solution (25); expect a transient tail")

@@ -276,10 +276,21 @@ def _summary(log, case: Case, P, out_dir: Path) -> None:
         log.info("time: end %g s, courant C = %g, dt <= %g s", ts.end, ts.courant, ts.dt)
     if case.wave.kind is WaveKind.SOLITARY:
         log.info("solitary wave: a = %g m (a/d = %.3f), crest at x0 = %g m",
-                 case.wave.amplitude, case.wave.amplitude / d.water_depth, case.wave.crest_x)
+                 case.wave.amplitude, case.wave.amplitude / case.wave_depth, case.wave.crest_x)
     log.info("output every %g s%s; gauges at %s", case.output.interval,
              " with particle frames" if case.output.frames else "",
              ", ".join(f"{x:g}" for x in case.gauges.x) or "none")
+    if case.porous.zones:
+        from .numerics.porous_field import describe_zones, zone_materials
+        nu = case.fluid.viscosity / case.fluid.density
+        width = case.porous.interface_width or d.particle_spacing
+        for line in describe_zones(zone_materials(case), case.porous.model, width, nu,
+                                   case.fluid.gravity):
+            log.info(line)
+        for zone in case.porous.zones:
+            if zone.material.closure.value == "olaflow" and zone.material.c > 0:
+                log.warning("porous zone %r: olaFlow added-mass coefficient c = %g is not "
+                            "modelled", zone.name, zone.material.c)
     for w in case.warnings():
         log.warning(w)
 

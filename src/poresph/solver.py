@@ -17,6 +17,9 @@ from .case import Case, FreeSurfaceRule, PPESource, TimeStepping, WallPressure
 from .numerics import integrate
 from .numerics.freesurface import density_surface, divergence_surface
 from .numerics.neighbours import NeighbourList
+from .numerics.porous_field import (PorousField, match_interface_pressure,
+                                    match_interface_velocity)
+from .physics.porous import drag_update
 from .numerics.shifting import apply_shift, fickian_shift
 from .numerics.ppe import (PressureSolver, assemble_laplacian, density_invariant_source,
                            mixed_source, wall_neumann_source)
@@ -98,6 +101,10 @@ class Simulation:
         self._no_map = np.zeros(0, np.int64)  # dummies are PPE unknowns or mirrored, never mapped
         self.diag_scale = 8.0 / (self.rho0 * dr * dr)
         self.full_divergence = lattice_position_divergence(dr, self.h, self.kernel)
+        self.porous = PorousField(case, n) if case.porous.zones else None
+        self._partner_tmp = np.full(n, -1, np.int64)
+        if self.porous is not None:
+            self.porous.update(P.x, P.y, P.porosity)
 
     # -- time step -------------------------------------------------------------
     def choose_dt(self) -> float:
@@ -129,16 +136,23 @@ class Simulation:
         tic = self.timers.add("neighbours", tic)
         ptr, idx = self.neighbours.ptr, self.neighbours.idx
 
-        # density at r_t (5), then the predictor (6)-(8): a = g + nu lap u (9)
+        if self.porous is not None:  # porosity and drag at r_t (method.md 5)
+            self.porous.update(P.x, P.y, P.porosity)
+            self.coef[:] = P.porosity
+            self.grad_scale[:] = P.porosity
+
+        # density at r_t (5), then the predictor (6)-(8): a = n g + nu lap u (9), (17)
         fluid.density_summation(P.x, P.y, P.mass, nr, nf, ptr, idx, h, k, self.rho_now,
                                 self.rho_fixed)
         fluid.viscous_acceleration(P.x, P.y, P.u, P.v, P.mass, self.rho_now,
                                    self.case.fluid.viscosity, nf, ptr, idx, h, k,
                                    self.ax, self.ay)
-        self.ax[:nf] += self.gravity[0]
-        self.ay[:nf] += self.gravity[1]
+        self.ax[:nf] += self.gravity[0] * P.porosity[:nf]
+        self.ay[:nf] += self.gravity[1] * P.porosity[:nf]
         integrate.predictor(P.x, P.y, P.u, P.v, self.ax, self.ay, dt, nf,
                             self.us, self.vs, self.xs, self.ys)
+        if self.porous is not None:
+            self._porous_predictor(ptr, idx, dt)
         tic = self.timers.add("rest", tic)
 
         # intermediate density rho* at r* (5) and the free surface (20)
@@ -192,6 +206,10 @@ class Simulation:
         P.p[:nu] = p_new
         if ppe.clamp_negative:
             np.maximum(P.p[:nu], 0.0, out=P.p[:nu])
+        if self.porous is not None and self.porous.sharp:
+            match_interface_pressure(self.xs, self.ys, self.vs, P.p, P.mass, self.rho_star,
+                                     self.case.fluid.viscosity, nf, ptr, idx, h, k,
+                                     self.porous.partner, P.surface)  # (24)
         if not self.all_fixed:
             integrate.dummy_pressures(P.p, P.x, P.y, P.wall_of_dummy, P.surface, nr, self.rho0,
                                       self.gravity[0], self.gravity[1])
@@ -221,6 +239,24 @@ class Simulation:
                 f"particle {P.ids[bad]} at ({P.x[bad]:.4g}, {P.y[bad]:.4g}) m has {what}; "
                 "the run went unstable: try a smaller time.dt (or time.courant)",
                 self.step_count, self.t, int(P.ids[bad]))
+
+    def _porous_predictor(self, ptr, idx, dt) -> None:
+        """Darcy and Forchheimer drag of (17) on u*, then (paper model) the interface
+        matching (22)-(23); r* follows the changed u*."""
+        P, pf = self.P, self.porous
+        nf = P.n_fluid
+        drag_update(self.us, self.vs, pf.alpha, pf.beta, dt, nf)
+        if pf.sharp:
+            pf.partner[:] = -1
+            for z in pf.zones:
+                if z.top is None:
+                    continue
+                y_top, x0, x1 = z.top
+                match_interface_velocity(P.x, P.y, self.us, self.vs, nf, ptr, idx, y_top, x0,
+                                         x1, z.porosity, pf.width,
+                                         self.case.domain.particle_spacing, self._partner_tmp)
+                np.maximum(pf.partner, self._partner_tmp, out=pf.partner)
+        integrate.advance(P.x, P.y, self.us, self.vs, dt, nf, self.xs, self.ys)
 
     # -- driver ----------------------------------------------------------------
     def output_times(self) -> np.ndarray:

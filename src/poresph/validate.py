@@ -139,7 +139,7 @@ def solitary_metrics(case, out_dir: str | Path) -> tuple[dict, dict]:
     """
     out_dir = Path(out_dir)
     a = case.wave.amplitude
-    d = case.domain.water_depth
+    d = case.wave_depth
     g = case.fluid.gravity
     x0 = case.wave.crest_x
     c = solitary_celerity(a, d, g)

@@ -19,10 +19,10 @@ from numba import njit, prange
 from ..physics.kernels import kernel_gradient_factor
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def density_surface(rho_star, rho_fixed, rho0, beta, n_rows, surface):
     """method.md (20), applied to the water-accessible part of the support."""
-    for i in prange(n_rows):
+    for i in range(n_rows):
         b = rho_fixed[i]
         surface[i] = rho_star[i] - b < beta * (rho0 - b)
 

@@ -7,24 +7,32 @@ import math
 from numba import njit, prange
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def predictor(x, y, u, v, ax, ay, dt, n_fluid, us, vs, xs, ys):
     """(6)-(8): u* = u_t + a dt and r* = r_t + u* dt for the fluid; a = g + nu lap u (+ ...)."""
-    for i in prange(n_fluid):
+    for i in range(n_fluid):
         us[i] = u[i] + ax[i] * dt
         vs[i] = v[i] + ay[i] * dt
         xs[i] = x[i] + us[i] * dt
         ys[i] = y[i] + vs[i] * dt
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
+def advance(x, y, us, vs, dt, n_fluid, xs, ys):
+    """(8) again, r* = r_t + u* dt, after u* was changed (porous drag, interface matching)."""
+    for i in range(n_fluid):
+        xs[i] = x[i] + us[i] * dt
+        ys[i] = y[i] + vs[i] * dt
+
+
+@njit(cache=True)
 def corrector(x, y, u, v, us, vs, gx, gy, scale, dt, n_fluid):
     """(10), (12), (13): u_{t+1} = u* - s_i (1/rho) grad p dt, r_{t+1} = r_t + (u_t + u_{t+1}) dt / 2.
 
     s_i scales the pressure gradient (1 in water, the porosity in the paper's porous
     momentum equation (17)). Updates x, y, u, v in place.
     """
-    for i in prange(n_fluid):
+    for i in range(n_fluid):
         un = us[i] - scale[i] * gx[i] * dt
         vn = vs[i] - scale[i] * gy[i] * dt
         x[i] += 0.5 * (u[i] + un) * dt
@@ -33,12 +41,12 @@ def corrector(x, y, u, v, us, vs, gx, gy, scale, dt, n_fluid):
         v[i] = vn
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def dummy_pressures(p, x, y, wall_of_dummy, surface, first_dummy, rho0, gx, gy):
     """Dummy particles take the pressure of the wall particle they stand behind, plus the
     hydrostatic difference rho0 g . (r_d - r_w) (method.md section 9); zero behind a dry
     (free-surface) wall particle."""
-    for k in prange(wall_of_dummy.shape[0]):
+    for k in range(wall_of_dummy.shape[0]):
         d = first_dummy + k
         w = wall_of_dummy[k]
         if surface[w]:
@@ -64,7 +72,7 @@ def first_bad_particle(x, y, u, v, p, n_fluid, n_rows, xmin, xmax, ymin, ymax):
     return -1, 0
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def copy_prefix(src, dst, n):
-    for i in prange(n):
+    for i in range(n):
         dst[i] = src[i]

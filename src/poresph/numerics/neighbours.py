@@ -124,10 +124,10 @@ def brute_force_neighbours(x, y, radius, n_rows=None):
     return np.asarray(ptr, np.int64), np.asarray(idx, np.int32)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def _max_displacement2(x, y, x0, y0, n):
     best = np.zeros(n, np.float64)
-    for i in prange(n):
+    for i in range(n):
         dx = x[i] - x0[i]
         dy = y[i] - y0[i]
         best[i] = dx * dx + dy * dy

@@ -126,7 +126,7 @@ def assemble_laplacian(x, y, mass, rho, coef, n_rows, n_fluid, ptr, idx, surface
     return mat
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def density_invariant_source(rho_star, rho0, dt, n_fluid, n_rows, surface, out):
     """method.md (11): S_i = (rho0 - rho*_i) / (rho0 dt^2); flipped sign, zero on the surface.
 
@@ -135,7 +135,7 @@ def density_invariant_source(rho_star, rho0, dt, n_fluid, n_rows, surface, out):
     waterline, not from expansion of the water, and would otherwise act as a permanent
     suction at the contact line.
     """
-    for i in prange(n_rows):
+    for i in range(n_rows):
         if surface[i]:
             out[i] = 0.0
         elif i < n_fluid:
@@ -144,12 +144,12 @@ def density_invariant_source(rho_star, rho0, dt, n_fluid, n_rows, surface, out):
             out[i] = max(rho_star[i] - rho0, 0.0) / (rho0 * dt * dt)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def mixed_source(div_star, rho_now, rho0, dt, alpha, n_rows, surface, out):
     """Divergence-free source with density relaxation (Asai et al. 2012):
     S_i = div u*_i / dt + alpha (rho0 - rho_i) / (rho0 dt^2); flipped sign.
     alpha = 0 is the divergence-free projection of Cummins & Rudman 1999."""
-    for i in prange(n_rows):
+    for i in range(n_rows):
         if surface[i]:
             out[i] = 0.0
         else:
@@ -206,18 +206,21 @@ class SolveStats:
     rebuilt: bool
 
 
-@njit(cache=True, parallel=True)
+# The Krylov and V-cycle kernels below run serially on purpose: each is a fraction of a
+# millisecond of memory-bound work, called ~100 times per step, and a parallel region's
+# start/join costs more than that (and up to a scheduler quantum when the cores are busy).
+@njit(cache=True)
 def _spmv(indptr, indices, data, x, out):
-    for i in prange(indptr.shape[0] - 1):
+    for i in range(indptr.shape[0] - 1):
         s = 0.0
         for k in range(indptr[i], indptr[i + 1]):
             s += data[k] * x[indices[k]]
         out[i] = s
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def _residual(indptr, indices, data, x, b, out):
-    for i in prange(indptr.shape[0] - 1):
+    for i in range(indptr.shape[0] - 1):
         s = b[i]
         for k in range(indptr[i], indptr[i + 1]):
             s -= data[k] * x[indices[k]]
@@ -241,15 +244,15 @@ def _gauss_seidel(indptr, indices, data, x, b, forward):
             x[i] = s / diag
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def _axpy_norm(alpha, d, q, x, r):
     """x += alpha d, r -= alpha q; returns |r|^2."""
-    acc = np.zeros(r.shape[0])
-    for i in prange(r.shape[0]):
+    acc = 0.0
+    for i in range(r.shape[0]):
         x[i] += alpha * d[i]
         r[i] -= alpha * q[i]
-        acc[i] = r[i] * r[i]
-    return acc.sum()
+        acc += r[i] * r[i]
+    return acc
 
 
 class _Level:

@@ -153,10 +153,10 @@ def pressure_gradient(x, y, p, mass, rho, rho0, n_fluid, ptr, idx, h, kernel, fo
         gy[i] = sy / rho0
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def max_speed(u, v, n):
     """Largest particle speed among the first n particles (for the Courant rule (21))."""
     best = np.zeros(n, np.float64)
-    for i in prange(n):
+    for i in range(n):
         best[i] = u[i] * u[i] + v[i] * v[i]
     return math.sqrt(best.max()) if n > 0 else 0.0

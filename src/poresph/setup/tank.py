@@ -26,7 +26,7 @@ def water_level(case: Case, x: np.ndarray) -> np.ndarray:
     level = np.full_like(x, case.domain.water_depth, dtype=np.float64)
     if case.wave.kind is WaveKind.SOLITARY:
         level = level + solitary_elevation(
-            x, 0.0, case.wave.amplitude, case.domain.water_depth, case.wave.crest_x,
+            x, 0.0, case.wave.amplitude, case.wave_depth, case.wave.crest_x,
             case.fluid.gravity)
     return level
 
@@ -95,11 +95,15 @@ def build_particles(case: Case) -> Particles:
     if case.wave.kind is WaveKind.SOLITARY:
         eta = level - case.domain.water_depth
         w = case.wave
+        above_bed = yf >= case.bed_level  # particles in a porous bed start at rest
         if w.velocity is WaveVelocity.PAPER:
-            u[:n_fluid] = solitary_velocity(eta, case.domain.water_depth, g)  # method.md (26)
+            uf = solitary_velocity(eta, case.wave_depth, g)  # method.md (26)
+            vf = np.zeros_like(uf)
         else:
-            u[:n_fluid], v[:n_fluid] = solitary_velocity_divergence_free(
-                xf, yf, 0.0, w.amplitude, case.domain.water_depth, w.crest_x, g)
+            uf, vf = solitary_velocity_divergence_free(
+                xf, yf - case.bed_level, 0.0, w.amplitude, case.wave_depth, w.crest_x, g)
+        u[:n_fluid] = np.where(above_bed, uf, 0.0)
+        v[:n_fluid] = np.where(above_bed, vf, 0.0)
     # hydrostatic start for the warm start of the first PPE solve
     p = np.zeros(n)
     p[:n_fluid] = rho0 * g * np.maximum(_column_top(xf, yf, dr) + 0.5 * dr - yf, 0.0)

@@ -1,0 +1,1 @@
+"""Shapes of porous zones: point location and signed distance, compiled."""

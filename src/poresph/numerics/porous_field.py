@@ -1,0 +1,179 @@
+"""The porosity and drag fields at the particles, and the paper's interface matching.
+
+``PorousField.update`` evaluates, for every particle at its current position, a zone
+fraction phi in [0, 1] (1 inside a zone) and from it
+
+    n = 1 - phi (1 - n_w),   alpha = phi alpha_w,   beta = phi beta_w
+
+with the zone's porosity n_w and drag coefficients (physics/porous.py). The paper's
+model uses a sharp phi (inside or not); the volume-averaged model ramps phi linearly
+over a band of width B centred on the zone boundary, so that n varies smoothly and one
+set of equations holds everywhere, for interfaces of any shape.
+
+The paper's interface treatment (method.md section 6, (22)-(24)) is in
+``match_interface_velocity`` and ``match_interface_pressure``: for the top edge of a
+rectangular zone, each water particle of the upper half-layer takes the velocity
+(times n_w) and the pressure of its "equivalent" particle in the lower half-layer.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, prange
+
+from ..case import Case, Closure, PorousModel
+from ..geometry.zones import signed_distance
+from ..physics import porous
+from ..physics.kernels import kernel_gradient_factor
+
+
+@dataclass
+class ZoneMaterial:
+    name: str
+    polygon: np.ndarray
+    porosity: float
+    alpha: float  # linear drag [1/s]
+    beta: float  # nonlinear drag [1/m]
+    permeability: float  # k_p used or equivalent [m2]
+    friction: float | None  # c_f where the closure has one
+    top: tuple[float, float, float] | None  # (y, x0, x1) of a rectangle's top edge
+
+
+def zone_materials(case: Case) -> list[ZoneMaterial]:
+    nu = case.fluid.viscosity / case.fluid.density
+    consistent = case.porous.model is PorousModel.VOLUME_AVERAGED
+    out = []
+    for zone in case.porous.zones:
+        m = zone.material
+        n = m.porosity
+        friction = None
+        if m.closure is Closure.OLAFLOW:
+            alpha, beta = porous.olaflow_drag(m.a, m.b, m.kc, m.grain_diameter, n, nu)
+            k = porous.equivalent_permeability(alpha, n, nu)
+        else:
+            if m.closure is Closure.HUANG_VAN_GENT:
+                k = porous.permeability_huang(m.grain_diameter, n)  # (18)
+                friction = porous.friction_van_gent(m.grain_diameter, n, k)  # (19)
+            else:
+                k, friction = m.permeability, m.friction
+            drag = porous.volume_averaged_drag if consistent else porous.paper_drag
+            alpha, beta = drag(n, k, friction, nu)
+        top = (zone.y[1], zone.x[0], zone.x[1]) if zone.x is not None else None
+        out.append(ZoneMaterial(zone.name, zone.polygon(), n, alpha, beta, k, friction, top))
+    return out
+
+
+@njit(cache=True)
+def _apply_zone(dist, n, width, sharp, n_w, alpha_w, beta_w, porosity, alpha, beta):
+    for i in range(n):
+        if sharp:
+            phi = 1.0 if dist[i] >= 0.0 else 0.0
+        else:
+            phi = min(max(0.5 + dist[i] / width, 0.0), 1.0)
+        if phi <= 0.0:
+            continue
+        nn = 1.0 - phi * (1.0 - n_w)
+        if nn < porosity[i]:
+            porosity[i] = nn
+            alpha[i] = phi * alpha_w
+            beta[i] = phi * beta_w
+
+
+class PorousField:
+    def __init__(self, case: Case, n: int):
+        self.zones = zone_materials(case)
+        self.model = case.porous.model
+        self.width = case.porous.interface_width or case.domain.particle_spacing
+        self.alpha = np.zeros(n)
+        self.beta = np.zeros(n)
+        self._dist = np.zeros(n)
+        self.partner = np.full(n, -1, np.int64)
+
+    @property
+    def sharp(self) -> bool:
+        return self.model is PorousModel.PAPER
+
+    def update(self, x, y, porosity) -> None:
+        n = x.shape[0]
+        porosity[:] = 1.0
+        self.alpha[:] = 0.0
+        self.beta[:] = 0.0
+        for z in self.zones:
+            signed_distance(x, y, n, z.polygon, self._dist)
+            _apply_zone(self._dist, n, self.width, self.sharp, z.porosity, z.alpha, z.beta,
+                        porosity, self.alpha, self.beta)
+
+    def describe(self, nu: float, g: float) -> list[str]:
+        return describe_zones(self.zones, self.model, self.width, nu, g)
+
+
+def describe_zones(zones, model, width, nu, g) -> list[str]:
+        lines = [f"porous model: {model.value}, interface width B = {width:g} m"]
+        for z in zones:
+            cf = "" if z.friction is None else f", c_f = {z.friction:.3g}"
+            kh = porous.hydraulic_conductivity(z.permeability, nu, g)
+            lines.append(f"zone {z.name!r}: n = {z.porosity:g}, k_p = {z.permeability:.3e} m2{cf}, "
+                         f"k_h = {kh:.3g} m/s, alpha = {z.alpha:.4g} 1/s, beta = {z.beta:.4g} 1/m")
+        return lines
+
+
+@njit(cache=True)
+def match_interface_velocity(x, y, us, vs, n_fluid, ptr, idx, top, x0, x1, n_w, width, dr,
+                             partner):
+    """(22)-(23) at a horizontal interface y = top over [x0, x1]: a water particle in
+    [top, top + B/2) takes u = n_w u_j of its equivalent particle j, the nearest porous
+    particle in [top - B/2, top) inside the rectangle of height B below it and half-width
+    dr/4. partner[i] = j, or -1 where there is none."""
+    half = 0.5 * width
+    for i in range(n_fluid):
+        partner[i] = -1
+        if not (top <= y[i] < top + half and x0 <= x[i] <= x1):
+            continue
+        best = -1
+        bestd = 1e300
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            if j >= n_fluid:
+                continue
+            if not (top - half <= y[j] < top and y[i] - width <= y[j]):
+                continue
+            if abs(x[j] - x[i]) > 0.25 * dr:
+                continue
+            d = (x[j] - x[i]) ** 2 + (y[j] - y[i]) ** 2
+            if d < bestd:
+                bestd = d
+                best = j
+        partner[i] = best
+    # second pass: the partners' velocities are not changed by the first one
+    for i in range(n_fluid):
+        j = partner[i]
+        if j >= 0:
+            us[i] = n_w * us[j]
+            vs[i] = n_w * vs[j]
+
+
+@njit(cache=True)
+def _dvdy(i, x, y, v, mass, rho, ptr, idx, h, kernel):
+    s = 0.0
+    for k in range(ptr[i], ptr[i + 1]):
+        j = idx[k]
+        dx = x[i] - x[j]
+        dy = y[i] - y[j]
+        f = kernel_gradient_factor(math.sqrt(dx * dx + dy * dy), h, kernel)
+        s += mass[j] / rho[j] * (v[j] - v[i]) * dy * f
+    return s
+
+
+@njit(cache=True)
+def match_interface_pressure(x, y, v, p, mass, rho, mu, n_fluid, ptr, idx, h, kernel, partner,
+                             surface):
+    """(24): p_w = p_p + 2 mu (dv_w/dy - dv_p/dy) for each matched water particle."""
+    for i in range(n_fluid):
+        j = partner[i]
+        if j < 0 or surface[i]:
+            continue
+        p[i] = p[j] + 2.0 * mu * (_dvdy(i, x, y, v, mass, rho, ptr, idx, h, kernel)
+                                  - _dvdy(j, x, y, v, mass, rho, ptr, idx, h, kernel))

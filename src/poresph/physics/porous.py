@@ -1,0 +1,84 @@
+"""Porous media: material closures and the drag of the skeleton (method.md sections 5-6).
+
+Every closure is reduced to two coefficients of the momentum equation inside a zone,
+
+    Du/Dt = -(n/rho) grad p + n g + nu lap u - alpha u - beta |u| u ,
+
+alpha [1/s] the linear (Darcy) drag and beta [1/m] the nonlinear (Forchheimer) drag,
+which is how the solver applies them (``drag_update``).
+
+- Huang et al. 2003 / Van Gent 1995 (the paper): k_p from (18), c_f from (19);
+  paper model (17): alpha = n nu / k_p, beta = c_f n^2 / sqrt(k_p);
+  volume-averaged model (Darcy velocity u): alpha = n nu / k_p, beta = c_f n / sqrt(k_p).
+- olaFlow (Engelund / Van Gent form, Higuera et al. 2014): the momentum equation for the
+  Darcy velocity U carries -A U - B |U| U with
+      A = a (1 - n)^2 / n^3 * mu / D50^2,   B = b (1 + 7.5 / KC) (1 - n) / n^3 * rho / D50,
+  and dividing by rho / n gives alpha = n A / rho, beta = n B / rho. The added-mass
+  coefficient c of olaFlow is accepted and reported but not modelled.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit, prange
+
+REFERENCE_GRAIN = 0.010  # d0 of (18) [m]
+
+
+def permeability_huang(grain_diameter: float, porosity: float) -> float:
+    """method.md (18): k_p = 1.643e-7 (d/d0)^1.57 n^3 / (1 - n)^2 [m2]."""
+    n = porosity
+    return 1.643e-7 * (grain_diameter / REFERENCE_GRAIN) ** 1.57 * n**3 / (1.0 - n) ** 2
+
+
+def friction_van_gent(grain_diameter: float, porosity: float, permeability: float) -> float:
+    """method.md (19): c_f = 100 [d (n / k_p)^0.5]^-1.5 [-]."""
+    return 100.0 * (grain_diameter * math.sqrt(porosity / permeability)) ** -1.5
+
+
+def hydraulic_conductivity(permeability: float, kinematic_viscosity: float,
+                           gravity: float) -> float:
+    """k_h = k_p g / nu [m/s] (method.md section 5)."""
+    return permeability * gravity / kinematic_viscosity
+
+
+def paper_drag(porosity, permeability, friction, kinematic_viscosity):
+    """(alpha, beta) of the paper's momentum equation (17)."""
+    n = porosity
+    return n * kinematic_viscosity / permeability, friction * n * n / math.sqrt(permeability)
+
+
+def volume_averaged_drag(porosity, permeability, friction, kinematic_viscosity):
+    """(alpha, beta) for the Darcy velocity: Forchheimer written as c_f n / sqrt(k_p)."""
+    n = porosity
+    return n * kinematic_viscosity / permeability, friction * n / math.sqrt(permeability)
+
+
+def olaflow_drag(a, b, keulegan_carpenter, grain_diameter, porosity, kinematic_viscosity):
+    """(alpha, beta) from olaFlow's a, b, D50, n, KC (module docstring)."""
+    n = porosity
+    big_a_over_rho = a * (1 - n) ** 2 / n**3 * kinematic_viscosity / grain_diameter**2
+    kc_factor = 1.0 + 7.5 / keulegan_carpenter if keulegan_carpenter > 0 else 1.0
+    big_b_over_rho = b * kc_factor * (1 - n) / n**3 / grain_diameter
+    return n * big_a_over_rho, n * big_b_over_rho
+
+
+def equivalent_permeability(alpha, porosity, kinematic_viscosity):
+    """The k_p whose Darcy term n nu / k_p equals alpha (for the log) [m2]."""
+    return porosity * kinematic_viscosity / alpha if alpha > 0 else math.inf
+
+
+@njit(cache=True)
+def drag_update(u, v, alpha, beta, dt, n_fluid):
+    """Apply -alpha u - beta |u| u over dt, implicitly in the drag (unconditionally stable):
+    u <- u / (1 + dt (alpha + beta |u|)), with |u| of the explicit predictor."""
+    for i in range(n_fluid):
+        a = alpha[i]
+        b = beta[i]
+        if a == 0.0 and b == 0.0:
+            continue
+        speed = math.sqrt(u[i] * u[i] + v[i] * v[i])
+        f = 1.0 / (1.0 + dt * (a + b * speed))
+        u[i] *= f
+        v[i] *= f

@@ -1,0 +1,78 @@
+"""The discrete Laplacian (Shao & Lo, method.md (11)) and the PPE solve against a
+manufactured solution p = sin(pi x) sin(pi y) on the unit square, whose boundary values
+are imposed on a band of Dirichlet particles outside it."""
+
+import math
+
+import numpy as np
+import pytest
+
+from poresph.numerics.neighbours import cell_list_neighbours
+from poresph.numerics.ppe import PressureSolver, assemble_laplacian
+from poresph.physics.kernels import SUPPORT_RADIUS, Kernel, lattice_kernel_sum
+
+RHO0 = 1000.0
+
+
+def _problem(n_cells, ratio, kernel):
+    dr = 1.0 / n_cells
+    h = ratio * dr
+    band = int(math.ceil(SUPPORT_RADIUS * h / dr))
+    c = (np.arange(-band, n_cells + band) + 0.5) * dr
+    x, y = (a.ravel() for a in np.meshgrid(c, c))
+    n = x.size
+    outside = (x < 0) | (x > 1) | (y < 0) | (y > 1)
+    ptr, idx = cell_list_neighbours(x, y, SUPPORT_RADIUS * h, n)
+    mass = np.full(n, RHO0 / lattice_kernel_sum(dr, h, kernel))
+    p_exact = np.sin(math.pi * x) * np.sin(math.pi * y)
+    return dict(x=x, y=y, n=n, outside=outside, ptr=ptr, idx=idx, mass=mass, h=h, dr=dr,
+                p=p_exact, kernel=kernel)
+
+
+def _assemble(pb, surface, rhs):
+    n = pb["n"]
+    return assemble_laplacian(pb["x"], pb["y"], pb["mass"], np.full(n, RHO0), np.ones(n), n, n,
+                              pb["ptr"], pb["idx"], surface, pb["h"], pb["kernel"],
+                              8.0 / (RHO0 * pb["dr"] ** 2), np.zeros(0, np.int64), RHO0, 0.0,
+                              0.0, rhs, 0, np.zeros(n), np.zeros(n))
+
+
+def _laplacian_error(pb):
+    full = _assemble(pb, np.zeros(pb["n"], np.bool_), np.zeros(pb["n"]))
+    inside = ~pb["outside"]
+    lap = full @ pb["p"]  # flipped sign: -(1/rho) lap p
+    exact = 2.0 * math.pi**2 * pb["p"] / RHO0
+    return np.linalg.norm((lap - exact)[inside]) / np.linalg.norm(exact[inside]), full
+
+
+def _solve_error(pb):
+    _, full = _laplacian_error(pb)
+    out = pb["outside"]
+    inside = ~out
+    diag_scale = 8.0 / (RHO0 * pb["dr"] ** 2)
+    f = 2.0 * math.pi**2 * pb["p"] / RHO0
+    rhs = np.where(out, diag_scale * pb["p"], f - full[:, out] @ pb["p"][out])
+    mat = _assemble(pb, out, np.zeros(pb["n"]))
+    # the assembled Dirichlet system equals the interior block of the full operator
+    sub = mat[inside][:, inside] - full[inside][:, inside]
+    assert abs(sub).max() < 1e-12 * abs(full).max()
+    solver = PressureSolver(1e-10, 500)
+    p, stats = solver.solve(mat, rhs, np.zeros(pb["n"]))
+    assert stats.converged and stats.iterations < 60
+    return np.abs(p - pb["p"])[inside].max()
+
+
+@pytest.mark.parametrize("kernel,ratio", [(Kernel.WENDLAND_C2.code, 1.5),
+                                          (Kernel.CUBIC_SPLINE.code, 1.3)])
+def test_laplacian_and_ppe_converge_with_resolution(kernel, ratio):
+    lap_err, sol_err = [], []
+    for n_cells in (10, 20, 40):
+        pb = _problem(n_cells, ratio, kernel)
+        lap_err.append(_laplacian_error(pb)[0])
+        sol_err.append(_solve_error(pb))
+    print("laplacian", lap_err, "solution", sol_err)
+    assert lap_err[0] > lap_err[1] > lap_err[2]
+    assert sol_err[0] > sol_err[1] > sol_err[2]
+    # at fixed h/dr the error tends to the lattice bias of the kernel (about 1 %)
+    assert lap_err[2] < 0.03
+    assert sol_err[2] < 0.03
