@@ -399,6 +399,12 @@ def _run(case: Case, out_dir: Path, log, stream, live: bool) -> dict:
         try:
             from .validate import solitary_metrics
             values, series = solitary_metrics(case, out_dir)
+            if case.porous.zones:
+                from .validate import wave_height_mre
+                mre, damping = wave_height_mre(case, series["t"], series["x_crest"],
+                                               series["eta_crest"])
+                values["wave_height_mre"] = mre
+                series["damping"] = damping
             metrics.update(values)
             _log_validation(log, values)
         except Exception as exc:  # the run's outputs matter more than its validation
@@ -420,6 +426,9 @@ def _log_validation(log, values: dict) -> None:
              _fmt(values.get("crest_position_error_m")))
     for t, v in values.get("profile_rms_over_a", {}).items():
         log.info("  profile RMS / a at t = %s s: %s", t, _fmt(v))
+    if "wave_height_mre" in values:
+        log.info("  wave height H/H_i over the porous bed vs (27)-(28): mean relative "
+                 "error %s (paper: 0.0354)", _fmt(values["wave_height_mre"]))
 
 
 def _fmt(v) -> str:

@@ -103,6 +103,7 @@ class Simulation:
         self.full_divergence = lattice_position_divergence(dr, self.h, self.kernel)
         self.porous = PorousField(case, n) if case.porous.zones else None
         self._partner_tmp = np.full(n, -1, np.int64)
+        self.damp = np.ones(n)
         if self.porous is not None:
             self.porous.update(P.x, P.y, P.porosity)
 
@@ -245,7 +246,9 @@ class Simulation:
         matching (22)-(23); r* follows the changed u*."""
         P, pf = self.P, self.porous
         nf = P.n_fluid
-        drag_update(self.us, self.vs, pf.alpha, pf.beta, dt, nf)
+        drag_update(P.u, P.v, self.us, self.vs, pf.alpha, pf.beta, dt, nf, self.damp)
+        self.coef[:nf] = P.porosity[:nf] * self.damp[:nf]  # u_{t+1} = D (u* - dt n/rho grad p)
+        self.grad_scale[:nf] = self.coef[:nf]
         if pf.sharp:
             pf.partner[:] = -1
             for z in pf.zones:

@@ -175,3 +175,47 @@ def solitary_metrics(case, out_dir: str | Path) -> tuple[dict, dict]:
         "profiles": profiles,
     }
     return metrics, series
+
+
+# --- porous bed: wave-height damping (27)-(28) --------------------------------------------
+
+
+def porous_bed(case):
+    """(x_start, x_end, thickness, conductivity) of the bed the wave crosses: the porous
+    zone under the wave's initial crest; x of (27) starts where the wave meets the bed
+    (its start, or the initial crest when the bed begins behind it)."""
+    from .numerics.porous_field import zone_materials
+    from .physics.porous import hydraulic_conductivity
+
+    x0 = case.wave.crest_x
+    nu = case.fluid.viscosity / case.fluid.density
+    for zone, mat in zip(case.porous.zones, zone_materials(case)):
+        poly = mat.polygon
+        if poly[:, 0].max() <= x0:
+            continue
+        thickness = float(poly[:, 1].max() - poly[:, 1].min())
+        k_h = hydraulic_conductivity(mat.permeability, nu, case.fluid.gravity)
+        return max(float(poly[:, 0].min()), x0), float(poly[:, 0].max()), thickness, k_h
+    return None
+
+
+def wave_height_mre(case, t, x_crest, eta_crest) -> tuple[float, dict]:
+    """Mean relative error of H/H_i against (27)-(28) over the porous bed.
+
+    H is the crest elevation found from the free surface at each output time t > 0 while
+    the crest is over the bed; H_i = a. Returns (mre, series for Fig. 10).
+    """
+    from .physics.theory import damped_height_ratio
+
+    bed = porous_bed(case)
+    if bed is None:
+        return math.nan, {}
+    x_start, x_end, h_p, k_h = bed
+    a, h0, g = case.wave.amplitude, case.wave_depth, case.fluid.gravity
+    sel = (t > 0) & (x_crest >= x_start) & (x_crest <= x_end) & np.isfinite(eta_crest)
+    x = x_crest[sel] - x_start
+    model = eta_crest[sel] / a
+    theory = damped_height_ratio(x, a, h0, h_p, k_h, g)
+    mre = float(np.mean(np.abs(model - theory) / theory)) if x.size else math.nan
+    return mre, {"x": x, "model": model, "theory": theory, "conductivity": k_h,
+                 "thickness": h_p, "x_start": x_start}

@@ -95,14 +95,36 @@ def plot_gauges(gauges: dict[str, np.ndarray], case_name: str, path: Path) -> Pa
 def solitary_plots(series: dict, case_name: str, out_dir) -> list[Path]:
     """The three solitary-wave figures; returns their paths."""
     folder = _plot_dir(out_dir)
-    return [
+    made = [
         plot_profiles(series, case_name, folder / "fig4_profiles.png"),
         plot_crest_height(series, case_name, folder / "fig5_crest_height.png"),
         plot_crest_position(series, case_name, folder / "fig6_crest_position.png"),
     ]
+    if series.get("damping"):
+        made.append(plot_damping(series, case_name, folder / "fig10_wave_height.png"))
+    return made
 
 
 def gauge_plot(gauges: dict[str, np.ndarray], case_name: str, out_dir) -> Path | None:
     if len(gauges) <= 1:
         return None
     return plot_gauges(gauges, case_name, _plot_dir(out_dir) / "gauges.png")
+
+
+def plot_damping(series: dict, case_name: str, path: Path) -> Path:
+    """Fig. 10: H/H_i along x over the porous bed, model and theory (27)-(28)."""
+    dm = series["damping"]
+    fig, ax = plt.subplots(figsize=(7, 4))
+    order = np.argsort(dm["x"])
+    ax.plot(dm["x"][order], dm["model"][order], "o", ms=4, label="ISPH (crest elevation)")
+    xs = np.linspace(0.0, max(float(np.max(dm["x"])), 0.1), 200)
+    from ..physics.theory import damped_height_ratio
+    ax.plot(xs, damped_height_ratio(xs, series["amplitude"], series["depth"], dm["thickness"],
+                                    dm["conductivity"], series["gravity"]),
+            "-", label="theory (27)-(28)")
+    ax.set_xlabel("x from the start of the bed [m]")
+    ax.set_ylabel("$H / H_i$")
+    ax.set_ylim(0.7, 1.1)
+    ax.set_title(f"{case_name}: wave height over the porous bed")
+    ax.legend()
+    return _save(fig, path)

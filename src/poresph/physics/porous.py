@@ -70,15 +70,22 @@ def equivalent_permeability(alpha, porosity, kinematic_viscosity):
 
 
 @njit(cache=True)
-def drag_update(u, v, alpha, beta, dt, n_fluid):
-    """Apply -alpha u - beta |u| u over dt, implicitly in the drag (unconditionally stable):
-    u <- u / (1 + dt (alpha + beta |u|)), with |u| of the explicit predictor."""
+def drag_update(u, v, us, vs, alpha, beta, dt, n_fluid, damp):
+    """Drag factor D = 1 / (1 + dt (alpha + beta |u_t|)) of the implicit update of
+    -alpha u - beta |u| u (|u| lagged at t), applied to u*; stored in ``damp``.
+
+    The solver also multiplies the pressure term of the corrector (and so the PPE
+    coefficient) by D: u_{t+1} = D (u* - dt (n/rho) grad p). At steady state this gives
+    (alpha + beta |u|) u = n g - (n/rho) grad p exactly, whatever dt.
+    """
     for i in range(n_fluid):
         a = alpha[i]
         b = beta[i]
         if a == 0.0 and b == 0.0:
+            damp[i] = 1.0
             continue
         speed = math.sqrt(u[i] * u[i] + v[i] * v[i])
         f = 1.0 / (1.0 + dt * (a + b * speed))
-        u[i] *= f
-        v[i] *= f
+        damp[i] = f
+        us[i] *= f
+        vs[i] *= f

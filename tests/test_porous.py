@@ -1,0 +1,122 @@
+"""Porous media: closures (18)-(19), the drag update, zone geometry and the porosity
+field, and a short run of the paper's porous case at coarse resolution."""
+
+import math
+
+import numpy as np
+import pytest
+
+from poresph.case import CaseError, load_case_text
+from poresph.geometry.zones import polygon_area, rectangle, signed_distance
+from poresph.numerics.porous_field import PorousField, zone_materials
+from poresph.physics import porous
+
+
+def test_paper_permeability_and_friction():
+    # method.md section 5: n = 0.39, d = 5.5 mm -> k_p = 1.02e-8 m2, c_f = 0.51, k_h = 0.100
+    k = porous.permeability_huang(0.0055, 0.39)
+    assert k == pytest.approx(1.02e-8, rel=0.01)
+    assert porous.friction_van_gent(0.0055, 0.39, k) == pytest.approx(0.51, rel=0.01)
+    assert porous.hydraulic_conductivity(k, 1e-6, 9.81) == pytest.approx(0.100, rel=0.01)
+    # the Liu et al. (1999) dam: D50 = 15.9 mm, n = 0.49 (shared/data README)
+    k2 = porous.permeability_huang(0.0159, 0.49)
+    assert k2 == pytest.approx(1.54e-7, rel=0.01)
+    assert porous.friction_van_gent(0.0159, 0.49, k2) == pytest.approx(0.66, rel=0.01)
+
+
+def test_drag_coefficients_of_each_model():
+    n, k, cf, nu = 0.39, 1.02e-8, 0.51, 1e-6
+    a_p, b_p = porous.paper_drag(n, k, cf, nu)
+    a_v, b_v = porous.volume_averaged_drag(n, k, cf, nu)
+    assert a_p == a_v == pytest.approx(n * nu / k)
+    assert b_p == pytest.approx(cf * n * n / math.sqrt(k))  # (17)
+    assert b_v == pytest.approx(cf * n / math.sqrt(k))  # Forchheimer for the Darcy velocity
+    # olaFlow: A/rho = a (1-n)^2/n^3 nu/D50^2; alpha = n A/rho
+    a, b = porous.olaflow_drag(50.0, 1.2, 0.0, 0.0159, 0.49, nu)
+    assert a == pytest.approx(0.49 * 50.0 * 0.51**2 / 0.49**3 * nu / 0.0159**2)
+    assert b == pytest.approx(0.49 * 1.2 * 0.51 / 0.49**3 / 0.0159)
+
+
+def test_drag_update_relaxes_to_darcy_velocity():
+    # du/dt = G - alpha u - beta |u| u reaches the Darcy-Forchheimer root
+    alpha, beta, G, dt = 38.0, 760.0, 9.81 * 0.39, 1e-3
+    u, v = np.zeros(1), np.zeros(1)
+    damp = np.ones(1)
+    for _ in range(3000):
+        us, vs = u + G * dt, v.copy()
+        porous.drag_update(u, v, us, vs, np.array([alpha]), np.array([beta]), dt, 1, damp)
+        u, v = us, vs
+    root = (-alpha + math.sqrt(alpha**2 + 4 * beta * G)) / (2 * beta)
+    # the steady state of the lagged implicit update is the Darcy-Forchheimer root itself
+    assert u[0] == pytest.approx(root, rel=1e-6)
+
+
+def test_signed_distance_of_rectangle_and_polygon():
+    rect = rectangle((1.0, 3.0), (0.0, 0.2))
+    x = np.array([2.0, 2.0, 0.5, 2.0])
+    y = np.array([0.1, 0.25, 0.1, 0.19])
+    d = np.empty(4)
+    signed_distance(x, y, 4, rect, d)
+    assert d == pytest.approx([0.1, -0.05, -0.5, 0.01])
+    tri = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    assert polygon_area(tri) == pytest.approx(0.5)
+    d2 = np.empty(2)
+    signed_distance(np.array([0.2, 1.0]), np.array([0.2, 1.0]), 2, tri, d2)
+    assert d2[0] == pytest.approx(0.2)
+    assert d2[1] == pytest.approx(-math.sqrt(2) / 2)
+
+
+BED = """
+name = "bed"
+[domain]
+length = 1.0
+height = 0.5
+particle_spacing = 0.01
+water_depth = 0.3
+[time]
+end = 0.1
+[porous]
+model = "{model}"
+[[porous.zones]]
+x = [0.2, 0.8]
+y = [0.0, 0.2]
+material = {{ porosity = 0.39, grain_diameter = 0.0055 }}
+"""
+
+
+@pytest.mark.parametrize("model", ["paper", "volume_averaged"])
+def test_porosity_field_sharp_or_ramped(model):
+    case = load_case_text(BED.format(model=model))
+    y = np.linspace(0.18, 0.22, 41)
+    x = np.full_like(y, 0.5)
+    field = PorousField(case, y.size)
+    n = np.empty_like(y)
+    field.update(x, y, n)
+    assert n[0] == pytest.approx(0.39) and n[-1] == 1.0
+    mid = np.argmin(np.abs(y - 0.2))
+    if model == "paper":
+        assert set(np.round(n, 6)) == {0.39, 1.0}
+    else:  # linear over the band B = dr, half-way at the boundary
+        assert n[mid] == pytest.approx(1 - 0.5 * 0.61, abs=1e-9)
+        assert np.all(np.diff(n) >= 0)
+        assert np.sum((n > 0.39) & (n < 1.0)) >= 8
+    mat = zone_materials(case)[0]
+    assert mat.permeability == pytest.approx(1.02e-8, rel=0.01)
+
+
+@pytest.mark.parametrize("bad, key", [
+    ("material = { porosity = 1.5, grain_diameter = 0.005 }", "porosity"),
+    ("material = { porosity = 0.4 }", "grain_diameter"),
+    ("material = { closure = \"direct\", porosity = 0.4, permeability = 1e-8 }", "friction"),
+])
+def test_bad_materials_are_refused_with_the_key(bad, key):
+    text = BED.format(model="paper").replace(
+        "material = { porosity = 0.39, grain_diameter = 0.0055 }", bad)
+    with pytest.raises(CaseError, match=key):
+        load_case_text(text)
+
+
+def test_zone_outside_the_tank_is_refused():
+    text = BED.format(model="paper").replace("x = [0.2, 0.8]", "x = [0.2, 1.8]")
+    with pytest.raises(CaseError, match="porous.zones.0"):
+        load_case_text(text)
