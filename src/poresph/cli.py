@@ -147,6 +147,8 @@ def _type_name(annotation, metadata) -> str:
 
 
 def _toml_value(value) -> str:
+    if value is None:
+        return "(unset)"
     if isinstance(value, enum.Enum):
         value = value.value
     if isinstance(value, tuple):
