@@ -6,7 +6,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
-MAIN_CASE ?= cases/solitary_rigid.toml
+MAIN_CASE ?= cases/solitary_porous.toml
 export OPENBLAS_NUM_THREADS ?= 1
 
 .PHONY: run test venv bench clean

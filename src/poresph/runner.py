@@ -7,9 +7,20 @@ The folder after a run::
     metrics.json     counts, timings, PPE statistics, validation metrics, "stopped"
     crest.csv gauges.csv surface.csv     probes at each output time (output/writers.py)
     particles.pvd particles/NNNNN.vtu    frames, when output.frames
+    checkpoints/     the latest two checkpoints (checkpoint.py), every
+                     output.checkpoint_interval of simulated time, at the end and on a stop
     plots/           figures, when output.plots
 
-``run_case`` is what ``poresph run`` calls; it is usable from Python as well.
+``run_case`` is what ``poresph run`` calls; it is usable from Python as well. With
+``resume=True`` it continues the run in an existing folder from its latest readable
+checkpoint: the CSV files and particles.pvd are cut back to the checkpoint and appended
+to, so that the folder ends as an uninterrupted run's would.
+
+Stops: the simulation raising SimulationStopped (unstable), Ctrl-C (SIGINT) or SIGTERM.
+A first Ctrl-C or SIGTERM lets the current step finish and writes an exact checkpoint; a
+second Ctrl-C stops at once. In every case the last good state (the state after the last
+complete step) is saved as a checkpoint, with metrics.json ("stopped") and the outputs so
+far, and the exception is re-raised with ``checkpoint`` (the file) set on it.
 """
 
 from __future__ import annotations
@@ -18,16 +29,21 @@ import json
 import logging
 import math
 import os
+import re
 import shutil
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
 import numpy as np
 
 from . import __version__
-from .case import Case, TimeStepping, WaveKind
-from .output.writers import GAUGES_CSV, Observer
+from . import checkpoint as ckpt
+from .case import Case, CaseError, TimeStepping, WaveKind, load_case_text
+from .output.vtu import FRAME_DIR, PVD_NAME, pvd_text
+from .output.writers import GAUGES_CSV, CsvSeries, Observer
 from .setup.tank import build_particles
 from .solver import PHASES, Simulation, SimulationStopped
 from .state import Kind
@@ -53,6 +69,66 @@ class OutputExistsError(OutputDirError):
     """The output folder exists and is not empty, and force was not given."""
 
 
+class RunInterrupted(KeyboardInterrupt):
+    """Ctrl-C (SIGINT) or SIGTERM; ``signum`` says which."""
+
+    def __init__(self, signum: int = signal.SIGINT):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = int(signum)
+
+
+# --- memory ------------------------------------------------------------------------------
+
+BYTES_PER_PARTICLE = 3000  # arrays, neighbour lists, PPE matrix and multigrid, snapshots
+
+
+def estimate_particles(case: Case) -> float:
+    """Particle count of ``case`` estimated from the domain, without building it."""
+    d = case.domain
+    dr = d.particle_spacing
+    nx = d.length / dr
+    ny = d.height / dr
+    depth = d.water_depth + (case.wave.amplitude if case.wave.kind is WaveKind.SOLITARY
+                             else 0.0)
+    fluid = nx * min(depth, d.height) / dr
+    for b in case.water_blocks:
+        fluid += max(b.x[1] - b.x[0], 0.0) * max(b.y[1] - b.y[0], 0.0) / (dr * dr)
+    layers = 3  # setup/tank.py: one wall row and two dummy rows
+    boundary = (nx + 2 * layers) * (ny + layers) - nx * ny
+    return fluid + boundary
+
+
+def available_memory() -> int | None:
+    """Bytes of memory available now (MemAvailable), or None when unknown."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def check_memory(case: Case, available: int | None = None) -> None:
+    """CaseError when the case's particles will not fit in half the available memory."""
+    n = estimate_particles(case)
+    need = n * BYTES_PER_PARTICLE
+    available = available_memory() if available is None else available
+    if math.isfinite(need) and (available is None or need <= available / 2):
+        return
+    avail_text = "an unknown amount" if available is None else f"{available / 1e9:.3g} GB"
+    dr = case.domain.particle_spacing
+    raise CaseError(
+        f"domain.particle_spacing: {dr:g} m gives about {n:.3g} particles, which need "
+        f"about {need / 1e9:.3g} GB of memory; {avail_text} is available "
+        "and a run may use at most half of it: use a larger domain.particle_spacing "
+        "(the count goes as 1/dr^2) or a smaller tank")
+
+
 # --- output folder ---------------------------------------------------------------------
 
 
@@ -67,14 +143,23 @@ def prepare_output_dir(out_dir: str | Path, force: bool = False) -> Path:
     if out_dir.exists() and not out_dir.is_dir():
         raise OutputDirError(f"output path {out_dir} exists and is not a folder", out_dir)
     if not out_dir.exists():
-        out_dir.mkdir(parents=True)
+        try:
+            out_dir.mkdir(parents=True)
+        except OSError as exc:
+            raise OutputDirError(
+                f"output folder {out_dir} cannot be created ({exc.strerror or exc}); "
+                "choose another folder with --out", out_dir) from None
+        check_writable(out_dir)
         return out_dir
     entries = list(out_dir.iterdir())
     if not entries:
+        check_writable(out_dir)
         return out_dir
     if not force:
+        hint = (" it holds checkpoints: continue that run with --resume;"
+                if ckpt.list_checkpoints(out_dir) else "")
         raise OutputExistsError(
-            f"output folder {out_dir} already exists and is not empty; "
+            f"output folder {out_dir} already exists and is not empty;{hint} "
             "run with --force (force=True) to replace its contents, or choose another "
             "folder with --out", out_dir)
     resolved = out_dir.resolve()
@@ -88,12 +173,26 @@ def prepare_output_dir(out_dir: str | Path, force: bool = False) -> Path:
             f"output folder {out_dir} does not look like a PoreSPH output folder (no "
             f"{CASE_NAME}); refusing to empty it even with --force: remove it yourself "
             "or choose another folder with --out", out_dir)
+    check_writable(out_dir)
     for entry in entries:
         if entry.is_dir() and not entry.is_symlink():
             shutil.rmtree(entry)
         else:
             entry.unlink()
     return out_dir
+
+
+def check_writable(out_dir: Path) -> None:
+    """OutputDirError unless a file can be created (and removed) in ``out_dir``."""
+    probe = out_dir / f".poresph-write-test-{os.getpid()}"
+    try:
+        with open(probe, "w", encoding="ascii") as f:
+            f.write("ok\n")
+        probe.unlink()
+    except OSError as exc:
+        raise OutputDirError(
+            f"output folder {out_dir} cannot be written ({exc.strerror or exc}); choose "
+            "another folder with --out, or fix its permissions", out_dir) from None
 
 
 def _json_safe(obj):
@@ -142,13 +241,15 @@ class _ConsoleFilter(logging.Filter):
         return not (self.live_progress and record.name == PROGRESS_LOGGER)
 
 
-def setup_logging(out_dir: Path, quiet: bool, stream=None, live_progress: bool = False):
+def setup_logging(out_dir: Path, quiet: bool, stream=None, live_progress: bool = False,
+                  append: bool = False):
     """The 'poresph' logger writing to out_dir/log.txt and, unless quiet, to ``stream``."""
     logger = logging.getLogger(LOGGER_NAME)
     logger.setLevel(logging.INFO)
     logger.propagate = False
     handlers = []
-    fh = logging.FileHandler(out_dir / LOG_NAME, mode="w", encoding="utf-8")
+    fh = logging.FileHandler(out_dir / LOG_NAME, mode="a" if append else "w",
+                             encoding="utf-8")
     fh.setFormatter(logging.Formatter("%(asctime)s %(levelname)-7s %(message)s",
                                       "%Y-%m-%d %H:%M:%S"))
     handlers.append(fh)
