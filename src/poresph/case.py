@@ -221,6 +221,9 @@ class Output(_Section):
     interval: Positive = Field(0.05, description="simulated time between outputs (frames, probes) [s]")
     frames: bool = Field(True, description="write particles/NNNNN.vtu frames and particles.pvd")
     plots: bool = Field(True, description="draw plots/ at the end of the run")
+    checkpoint_interval: float = Field(
+        0.1, ge=0, description="simulated time between checkpoints (checkpoints/, for "
+        "poresph run --resume); 0 = only at the end and when the run stops [s]")
     comparison_times: list[float] = Field(
         default_factory=list, description="times of the profile comparisons with theory [s]")
 

@@ -13,17 +13,17 @@ Layout (HDF5, readable with h5py or any HDF5 tool):
     /particles/*     every array of state.Particles (x, y, u, v, p, ...); attrs n_fluid,
                      n_wall. ``p`` is also the warm start of the next PPE solve.
     /simulation/*    the Simulation's per-particle workspace arrays (gpx, gpy, rho_star,
-                     ...): all of them, so that whatever carries over between steps does
+                     ...): all of them, so that whatever carries over between steps is kept
     /porous/*        PorousField arrays, when the case has porous zones
-    /solver/pressure_solver, /solver/neighbours
-                     pickled PressureSolver (the reused multigrid hierarchy) and
+    /solver/solver, /solver/neighbours
+                     the pickled PressureSolver (its reused multigrid hierarchy) and
                      NeighbourList (the Verlet list); with them a resumed run repeats an
                      uninterrupted one bit for bit. Optional: without them (or when they
                      cannot be read back) the run rebuilds both and agrees to round-off.
     /ppe_iterations  CG iterations of every step so far
     /timers          attrs: seconds per phase
     /observer        attrs: calls, last_crest, bytes of crest.csv / gauges.csv /
-                     surface.csv at the checkpoint, skip_first; datasets frame_t,
+                     surface.csv at the checkpoint; datasets frame_t,
                      frame_file (the particles.pvd entries)
     /run             attrs: wall_seconds, setup_seconds, outputs_done,
                      next_checkpoint_t, resumes

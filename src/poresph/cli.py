@@ -1,11 +1,14 @@
 """The ``poresph`` command.
 
     poresph run CASE [--out DIR] [--set KEY=VALUE ...] [--force] [--quiet]
+    poresph run CASE --resume [--out DIR] [--set KEY=VALUE ...]
+    poresph run --resume DIR [--set KEY=VALUE ...]
     poresph keys [--markdown]
 
-Exit status: 0 done; 2 unusable case file, override or output folder (a message, no
-traceback); 3 the simulation stopped (went unstable; outputs kept); 130 interrupted
-with Ctrl-C (outputs kept).
+Exit status: 0 done; 2 unusable case file, override, output folder or checkpoint (a
+message, no traceback); 3 the simulation stopped (went unstable; outputs and the last
+good state kept); 130 interrupted with Ctrl-C, 143 terminated by SIGTERM (outputs and a
+checkpoint kept; continue with --resume).
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ EXIT_OK = 0
 EXIT_USAGE = 2
 EXIT_STOPPED = 3
 EXIT_INTERRUPTED = 130
+EXIT_TERMINATED = 143
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -34,7 +38,8 @@ def _parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     run = sub.add_parser("run", help="run a case file",
                          description="Run a case into an output folder.")
-    run.add_argument("case", metavar="CASE", help="case file (TOML)")
+    run.add_argument("case", metavar="CASE", nargs="?", default=None,
+                     help="case file (TOML); optional with --resume DIR")
     run.add_argument("--out", metavar="DIR", default=None,
                      help="output folder (default: runs/<case name>)")
     run.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
@@ -43,6 +48,10 @@ def _parser() -> argparse.ArgumentParser:
                           "value is read as TOML, else as a string)")
     run.add_argument("--force", action="store_true",
                      help="replace the contents of an existing output folder")
+    run.add_argument("--resume", metavar="DIR", nargs="?", const=True, default=None,
+                     help="continue the run in the output folder (DIR, or --out, or "
+                          "runs/<case name>) from its latest checkpoint; the CSV files and "
+                          "particles.pvd continue where the checkpoint left them")
     run.add_argument("--quiet", action="store_true",
                      help="no console output besides errors (log.txt is still written)")
     keys = sub.add_parser("keys", help="list every case key with its default and meaning",
@@ -75,35 +84,73 @@ def _error(message: str) -> None:
 
 def _run(args) -> int:
     from .case import CaseError, load_case
+    from .checkpoint import CheckpointError
     from .runner import OutputDirError, OutputExistsError, run_case
     from .solver import SimulationStopped
 
-    try:
-        case = load_case(args.case, args.overrides)
-    except CaseError as exc:
-        _error(str(exc))
+    resume_dir = None
+    if isinstance(args.resume, str):
+        if args.case is None and Path(args.resume).is_file():
+            args.case = args.resume  # poresph run --resume CASE
+        else:
+            resume_dir = Path(args.resume)
+    resume = args.resume is not None
+    if args.case is None and resume_dir is None:
+        _error("run: give a case file (CASE), or --resume DIR to continue a run")
         return EXIT_USAGE
-    out = Path(args.out) if args.out else Path("runs") / case.name
+    if resume and args.force:
+        _error("run: --resume continues the run in a folder and --force replaces it; "
+               "give one of them")
+        return EXIT_USAGE
+    if resume_dir is not None and args.out and Path(args.out) != resume_dir:
+        _error(f"run: --resume {resume_dir} and --out {args.out} name different folders")
+        return EXIT_USAGE
+    case = None
+    if args.case is not None:
+        try:
+            case = load_case(args.case, args.overrides)
+        except CaseError as exc:
+            _error(str(exc))
+            return EXIT_USAGE
+    out = resume_dir or (Path(args.out) if args.out else Path("runs") / case.name)
     try:
-        run_case(case, out, force=args.force, quiet=args.quiet)
+        run_case(case, out, force=args.force, quiet=args.quiet, resume=resume,
+                 overrides=args.overrides)
     except OutputExistsError as exc:
-        _error(f"output folder {exc.path} already exists and is not empty; use --force "
-               "to replace its contents, or --out DIR to write elsewhere")
+        _error(f"{exc}")
         return EXIT_USAGE
-    except OutputDirError as exc:
+    except CaseError as exc:  # memory estimate, or a case that cannot continue the run
+        _error(f"{args.case or out}: {exc}")
+        return EXIT_USAGE
+    except (OutputDirError, CheckpointError) as exc:
         _error(str(exc))
         return EXIT_USAGE
     except SimulationStopped as exc:
         where = f", particle {exc.particle}" if exc.particle is not None else ""
         _error(f"simulation stopped at step {exc.step}, t = {exc.t:.6g} s{where}: "
-               f"{exc.reason}\noutputs kept in {out}")
+               f"{exc.reason}\n{_kept(exc, out)}\nafter changing the case, continue from "
+               f"there with: poresph run --resume {out} --set KEY=VALUE (e.g. a smaller "
+               f"time.dt), or start over with: poresph run CASE --force")
         return EXIT_STOPPED
-    except KeyboardInterrupt:
-        print(f"\nporesph: interrupted; outputs kept in {out}", file=sys.stderr)
-        return EXIT_INTERRUPTED
+    except KeyboardInterrupt as exc:
+        import signal
+        term = getattr(exc, "signum", None) == signal.SIGTERM
+        what = "terminated (SIGTERM)" if term else "interrupted"
+        print(f"\nporesph: {what}; {_kept(exc, out)}\ncontinue with: poresph run --resume "
+              f"{out}", file=sys.stderr)
+        return EXIT_TERMINATED if term else EXIT_INTERRUPTED
     if not args.quiet:
         print(f"outputs in {out}")
     return EXIT_OK
+
+
+def _kept(exc, out: Path) -> str:
+    path = getattr(exc, "checkpoint", None)
+    state = getattr(exc, "checkpoint_state", None)
+    if path is None:
+        return f"outputs kept in {out}"
+    when = f" (t = {state[0]:.6g} s, step {state[1]})" if state else ""
+    return f"outputs kept in {out}; last good state{when} saved in {path}"
 
 
 # --- poresph keys ----------------------------------------------------------------------

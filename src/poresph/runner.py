@@ -443,58 +443,383 @@ def _metrics(case: Case, P, sim: Simulation, wall: float, setup: float, stopped)
     return m
 
 
-def run_case(case: Case, out_dir: str | Path, force: bool = False, quiet: bool = False,
-             stream=None) -> dict:
+# --- checkpoints, outputs and stops during a run -----------------------------------------
+
+
+class _Outputs:
+    """The run's observer, counting output times (``done``: the index of the next output
+    time in Simulation.run) and skipping the output a resumed run repeats at its start."""
+
+    def __init__(self, observer, done: int = 0):
+        self.observer = observer
+        self.done = int(done)
+        self.skip_step: int | None = None
+
+    def __call__(self, sim) -> None:
+        if self.skip_step is not None:
+            skip, self.skip_step = self.skip_step == sim.step_count, None
+            if skip:
+                return
+        self.observer(sim)
+        self.done += 1
+
+
+def _csv_series(observer) -> dict[str, CsvSeries]:
+    return {v.path.name: v for v in vars(observer).values() if isinstance(v, CsvSeries)}
+
+
+def _observer_state(observer) -> dict:
+    """What the output files hold now: CSV sizes in bytes, the frames, probe state."""
+    state = {"calls": int(observer.calls), "last_crest": [float(v) for v in observer.last_crest]}
+    for name, series in _csv_series(observer).items():
+        state[f"bytes:{name}"] = series.path.stat().st_size if series.path.is_file() else 0
+    frames = getattr(observer, "frames", None)
+    state["has_frames"] = frames is not None
+    state["frames"] = list(frames.frames) if frames is not None else []
+    return state
+
+
+def _restore_outputs(out_dir: Path, state: dict, log) -> None:
+    """Cut the CSV files and particles.pvd back to what they held at the checkpoint."""
+    for key, size in state.items():
+        if not key.startswith("bytes:"):
+            continue
+        path, size = out_dir / key[len("bytes:"):], int(size)
+        have = path.stat().st_size if path.is_file() else 0
+        if have > size:
+            with open(path, "rb+") as f:
+                f.truncate(size)
+        elif have < size:
+            log.warning("%s holds less than at the checkpoint (%d of %d bytes): rows "
+                        "before the checkpoint are missing", path.name, have, size)
+    if not state.get("has_frames"):
+        return
+    frames = [(float(t), str(name)) for t, name in state.get("frames", [])]
+    keep = {name for _, name in frames}
+    frame_dir = out_dir / FRAME_DIR
+    if frame_dir.is_dir():
+        for f in frame_dir.iterdir():
+            if re.fullmatch(r"\d+\.vtu(\.tmp)?", f.name) and f"{FRAME_DIR}/{f.name}" not in keep:
+                f.unlink()
+    missing = [name for _, name in frames if not (out_dir / name).is_file()]
+    if missing:
+        log.warning("%d particle frames listed at the checkpoint are missing (e.g. %s)",
+                    len(missing), missing[0])
+    tmp = out_dir / (PVD_NAME + ".tmp")
+    tmp.write_text(pvd_text(frames), encoding="utf-8")
+    os.replace(tmp, out_dir / PVD_NAME)
+
+
+class _Checkpoints:
+    """Checkpoints, the last good state and deferred Ctrl-C / SIGTERM of one run.
+
+    ``before_step`` runs before every step (``hook`` wraps ``sim.step``): the state is
+    then complete, outputs included. It keeps a copy of that state (the last good one,
+    saved if the next step fails), writes a checkpoint when one is due, and turns a
+    pending signal into RunInterrupted after an exact checkpoint. It only acts where a
+    resumed Simulation.run would continue the output schedule exactly (after an output
+    that came up to half a step early, that is one step later).
+    """
+
+    def __init__(self, sim, case: Case, out_dir: Path, log, outputs: _Outputs,
+                 run_state: dict):
+        self.sim, self.case, self.out_dir, self.log, self.outputs = sim, case, out_dir, log, outputs
+        self.case_toml = case.to_toml()
+        self.interval = float(case.output.checkpoint_interval)
+        self.targets = sim.output_times() if hasattr(sim, "output_times") else None
+        self.run_state = dict(run_state)
+        saved_next = self.run_state.get("next_checkpoint_t")
+        self.next_t = self._next_after(sim.t)
+        if saved_next is not None and float(saved_next) > sim.t:
+            self.next_t = min(self.next_t, float(saved_next))
+        self.good: ckpt.Snapshot | None = None
+        self.pending_signal: int | None = None
+        self.hooked = False
+        self.last_written: Path | None = None
+        self.last_snap: ckpt.Snapshot | None = None
+        self.final_written = False
+        self.wall0 = time.perf_counter()
+        self._old_handlers: dict = {}
+
+    def _next_after(self, t: float) -> float:
+        if self.interval <= 0:
+            return math.inf
+        return (math.floor(t / self.interval + 1e-9) + 1) * self.interval
+
+    def resume_index(self) -> tuple[int, bool]:
+        """(k, immediate) as Simulation.run computes them when it starts at sim.t."""
+        t = self.sim.t
+        k = int(np.searchsorted(self.targets, t - 1e-9))
+        return k, bool(k < len(self.targets) and abs(self.targets[k] - t) < 1e-9)
+
+    def consistent(self) -> bool:
+        k, immediate = self.resume_index()
+        return k + int(immediate) == self.outputs.done
+
+    def run_attrs(self) -> dict:
+        return {"wall_seconds": float(self.run_state.get("wall_seconds", 0.0))
+                + time.perf_counter() - self.wall0,
+                "setup_seconds": float(self.run_state.get("setup_seconds", 0.0)),
+                "outputs_done": int(self.outputs.done),
+                "next_checkpoint_t": float(self.next_t),
+                "resumes": int(self.run_state.get("resumes", 0))}
+
+    def capture(self, reason: str, with_solver: bool, reuse=None) -> ckpt.Snapshot:
+        snap = ckpt.capture(self.sim, self.case_toml, with_solver=with_solver, reuse=reuse,
+                            reason=reason)
+        snap.observer = _observer_state(self.outputs.observer)
+        snap.run = self.run_attrs()
+        return snap
+
+    def hook(self, step):
+        def step_with_checkpoints():
+            self.before_step()
+            step()
+        self.hooked = True
+        return step_with_checkpoints
+
+    def before_step(self) -> None:
+        if self.targets is None or not self.consistent():
+            return
+        sim = self.sim
+        if self.pending_signal is not None:
+            signum, self.pending_signal = self.pending_signal, None
+            self.write(self.capture("interrupted", True))
+            self.final_written = True
+            raise RunInterrupted(signum)
+        if sim.t >= self.next_t - 1e-9:
+            self.next_t = self._next_after(sim.t)
+            snap = self.capture("periodic", True)
+            self.write(snap)
+            self.good = snap
+        else:
+            self.good = self.capture("last good state", False, reuse=self.good)
+
+    def write(self, snap: ckpt.Snapshot) -> Path | None:
+        try:
+            path = ckpt.write(self.out_dir, snap)
+        except Exception as exc:  # e.g. a full disk: say so, the run goes on
+            self.log.warning("checkpoint at t = %.6g s (step %d) could not be written: %s: %s",
+                             snap.t, snap.step_count, type(exc).__name__, exc)
+            return None
+        self.last_written, self.last_snap = path, snap
+        self.log.info("checkpoint %s: t = %.6g s, step %d (%s)", path.relative_to(self.out_dir),
+                      snap.t, snap.step_count, snap.reason, extra={"console": False})
+        return path
+
+    def write_final(self, reason: str, good: bool) -> Path | None:
+        """The end state (``good=False``: the state now) or the last good state."""
+        if self.final_written:
+            return self.last_written
+        self.final_written = True
+        if not good:
+            return self.write(self.capture(reason, True))
+        if self.good is None:
+            return None
+        self.good.reason = reason
+        return self.write(self.good)
+
+    # signals: the first Ctrl-C / SIGTERM waits for the step to end, a second one does not
+    def _on_signal(self, signum, frame) -> None:
+        if self.pending_signal is not None or not self.hooked:
+            raise RunInterrupted(signum)
+        self.pending_signal = signum
+        self.log.warning("%s: stopping after this step with a checkpoint (Ctrl-C again to "
+                         "stop at once)", signal.Signals(signum).name)
+
+    def install_signals(self) -> None:
+        if threading.current_thread() is not threading.main_thread():
+            return
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            try:
+                self._old_handlers[sig] = signal.signal(sig, self._on_signal)
+            except (ValueError, OSError):
+                pass
+
+    def remove_signals(self) -> None:
+        for sig, old in self._old_handlers.items():
+            try:
+                signal.signal(sig, old)
+            except (ValueError, OSError, TypeError):
+                pass
+        self._old_handlers = {}
+
+
+_GEOMETRY_KEYS = ("domain", "water_blocks", "wave")
+
+
+def _flat(obj, prefix="") -> dict:
+    if isinstance(obj, dict):
+        out = {}
+        for k, v in obj.items():
+            out.update(_flat(v, f"{prefix}{k}."))
+        return out
+    return {prefix[:-1]: obj}
+
+
+def case_differences(a: Case, b: Case) -> list[tuple[str, object, object]]:
+    """(key, value in a, value in b) for every key where two cases differ."""
+    fa, fb = _flat(a.model_dump(mode="json")), _flat(b.model_dump(mode="json"))
+    return [(k, fa.get(k), fb.get(k)) for k in sorted(set(fa) | set(fb)) if fa.get(k) != fb.get(k)]
+
+
+def _resume_differences(case: Case, snap: ckpt.Snapshot) -> list[tuple[str, object, object]]:
+    """Keys changed since the checkpoint; CaseError for those a run cannot continue with."""
+    try:
+        saved = load_case_text(snap.case_toml, f"{snap.path} (case)")
+    except CaseError:
+        return []
+    diffs = case_differences(saved, case)
+    for key, old, new in diffs:
+        if key.split(".")[0] in _GEOMETRY_KEYS:
+            raise CaseError(
+                f"{key}: {new!r} differs from the checkpointed run's {old!r}; a run can only "
+                "be continued with the same tank, water and wave: start a new run instead "
+                "(--force, or another --out)")
+    return diffs
+
+
+_NUMERICS_KEYS = ("fluid", "sph", "ppe", "porous", "time.stepping", "time.dt", "time.courant")
+
+
+def _changes_numerics(key: str) -> bool:
+    return any(key == k or key.startswith(k + ".") for k in _NUMERICS_KEYS)
+
+
+# --- the run -----------------------------------------------------------------------------
+
+
+def run_case(case: Case | None, out_dir: str | Path, force: bool = False, quiet: bool = False,
+             stream=None, resume: bool = False, overrides: list[str] | None = None) -> dict:
     """Run ``case`` into ``out_dir``; returns the metrics written to metrics.json.
 
-    Raises OutputExistsError / OutputDirError before doing anything when the folder
-    cannot be used; SimulationStopped (after writing metrics.json with "stopped") when the
-    run goes unstable; KeyboardInterrupt likewise on Ctrl-C.
+    With ``resume`` the run in ``out_dir`` continues from its latest readable checkpoint;
+    ``case`` may then be None (the checkpoint's case, with ``overrides`` applied).
+
+    Raises, before doing anything, OutputExistsError / OutputDirError when the folder
+    cannot be used, CaseError when the case will not fit in memory or cannot continue
+    the checkpointed run, CheckpointError when there is nothing to resume;
+    SimulationStopped (after writing the last good state and metrics.json with
+    "stopped") when the run goes unstable; KeyboardInterrupt (RunInterrupted for
+    signals) likewise on Ctrl-C or SIGTERM.
     """
-    out_dir = prepare_output_dir(out_dir, force)
+    out_dir = Path(out_dir)
+    snap, notes, diffs = None, [], []
+    if resume:
+        if out_dir.exists() and not out_dir.is_dir():
+            raise OutputDirError(f"output path {out_dir} exists and is not a folder", out_dir)
+        snap, notes = ckpt.latest(out_dir)
+        if case is None:
+            case = load_case_text(snap.case_toml, f"{snap.path} (case)", overrides)
+        diffs = _resume_differences(case, snap)
+        check_writable(out_dir)
+    else:
+        if case is None:
+            raise ValueError("run_case: a case is needed unless resume=True")
+        check_memory(case)
+        out_dir = prepare_output_dir(out_dir, force)
     stream = stream if stream is not None else sys.stdout
     live = (not quiet) and hasattr(stream, "isatty") and stream.isatty()
     (out_dir / CASE_NAME).write_text(case.to_toml(), encoding="utf-8")
-    log, handlers = setup_logging(out_dir, quiet, stream, live_progress=live)
+    log, handlers = setup_logging(out_dir, quiet, stream, live_progress=live, append=resume)
     try:
-        return _run(case, out_dir, log, stream, live)
+        for note in notes:
+            log.warning(note)
+        numerics = [d for d in diffs if _changes_numerics(d[0])]
+        if numerics:
+            log.warning("the case differs from the checkpointed run in %s; the continued run "
+                        "will not match an uninterrupted one",
+                        ", ".join(f"{k} ({a!r} -> {b!r})" for k, a, b in numerics))
+        others = [d for d in diffs if not _changes_numerics(d[0])]
+        if others:
+            log.info("changed since the checkpoint: %s",
+                     ", ".join(f"{k} ({a!r} -> {b!r})" for k, a, b in others))
+        return _run(case, out_dir, log, stream, live, snap, same_numerics=not numerics)
     finally:
         teardown_logging(log, handlers)
 
 
-def _run(case: Case, out_dir: Path, log, stream, live: bool) -> dict:
+def _run(case: Case, out_dir: Path, log, stream, live: bool, snap=None,
+         same_numerics: bool = True) -> dict:
     t0 = time.perf_counter()
-    P = build_particles(case)
-    _summary(log, case, P, out_dir)
+    P = build_particles(case) if snap is None else ckpt.particles_from(snap)
+    if snap is None:
+        _summary(log, case, P, out_dir)
     sim = Simulation(case, P)
+    run_state = {}
+    if snap is not None:
+        for note in ckpt.restore(sim, snap, solver_state=same_numerics):
+            log.warning(note)
+        run_state = dict(snap.run)
+        run_state["resumes"] = int(run_state.get("resumes", 0)) + 1
+        log.info("PoreSPH %s: resuming case %r in %s from %s (%s): t = %.6g s, step %d",
+                 __version__, case.name, out_dir, snap.path.relative_to(out_dir), snap.reason,
+                 snap.t, snap.step_count)
+        if sim.t >= case.time.end - 1e-9:
+            log.info("the checkpoint is at time.end already: nothing to compute (continue "
+                     "further with --set time.end=...)")
+        _restore_outputs(out_dir, snap.observer, log)
     setup = time.perf_counter() - t0
+    run_state["setup_seconds"] = float(run_state.get("setup_seconds", 0.0)) + setup
     progress = Progress(case.time.end, stream=stream, live=live)
+    progress.next_mark = int(math.floor(sim.t / (progress.fraction * case.time.end) + 1e-9)) + 1
     error: BaseException | None = None
     stopped = None
-    t1 = time.perf_counter()
-    with Observer(case, out_dir) as observer:
+    with Observer(case, out_dir, append=snap is not None) as observer:
+        if snap is not None:
+            observer.calls = int(snap.observer.get("calls", 0))
+            crest = snap.observer.get("last_crest", [math.nan, math.nan])
+            observer.last_crest = (float(crest[0]), float(crest[1]))
+        outputs = _Outputs(observer, done=int(run_state.get("outputs_done", 0)))
+        cp = _Checkpoints(sim, case, out_dir, log, outputs, run_state)
+        if snap is not None and cp.targets is not None:
+            k, immediate = cp.resume_index()
+            if immediate and outputs.done > k:  # that output is in the files already
+                outputs.skip_step = sim.step_count
+        if hasattr(sim, "step"):
+            sim.step = cp.hook(sim.step)
+        t1 = time.perf_counter()
+        cp.install_signals()
         try:
-            sim.run([observer], progress)
+            sim.run([outputs], progress)
         except SimulationStopped as exc:
             error, stopped = exc, exc
             where = f", particle {exc.particle}" if exc.particle is not None else ""
             log.error("simulation stopped at step %d, t = %.6g s%s: %s", exc.step, exc.t,
                       where, exc.reason, extra={"console": False})
         except KeyboardInterrupt as exc:
-            error, stopped = exc, "interrupted by the user"
-            log.error("interrupted by the user at step %d, t = %.6g s", sim.step_count,
-                      sim.t, extra={"console": False})
+            name = "SIGTERM" if getattr(exc, "signum", None) == signal.SIGTERM else "Ctrl-C"
+            error, stopped = exc, ("terminated (SIGTERM)" if name == "SIGTERM"
+                                   else "interrupted by the user")
+            log.error("%s at step %d, t = %.6g s", stopped, sim.step_count, sim.t,
+                      extra={"console": False})
         except Exception as exc:
             error, stopped = exc, f"error: {type(exc).__name__}: {exc}"
             log.exception("the run failed at step %d, t = %.6g s", sim.step_count, sim.t,
                           extra={"console": False})
         finally:
+            cp.remove_signals()
             progress.finish()
-    wall = time.perf_counter() - t1
+        wall = time.perf_counter() - t1
+        if error is None:
+            path = cp.write_final("end", good=False)
+        else:
+            path = cp.write_final(f"stopped: {stopped}" if isinstance(stopped, str) else
+                                  f"stopped: {stopped.reason}", good=True)
+            if path is not None:
+                log.info("last good state (t = %.6g s, step %d) saved in %s", cp.last_snap.t,
+                         cp.last_snap.step_count, path.relative_to(out_dir))
+            error.checkpoint = path
+            error.checkpoint_state = ((cp.last_snap.t, cp.last_snap.step_count)
+                                      if path is not None else None)
     if error is None:
         log.info("done: %d steps to t = %.6g s in %.1f s", sim.step_count, sim.t, wall)
+    wall_total = float(run_state.get("wall_seconds", 0.0)) + wall
 
-    metrics = _metrics(case, P, sim, wall, setup, stopped)
+    metrics = _metrics(case, P, sim, wall_total, run_state["setup_seconds"], stopped)
+    metrics["checkpoint"] = (str(cp.last_written.relative_to(out_dir))
+                             if cp.last_written is not None else None)
+    metrics["resumes"] = int(run_state.get("resumes", 0))
     series = None
     if case.wave.kind is WaveKind.SOLITARY and observer.calls:
         try:
@@ -513,7 +838,7 @@ def _run(case: Case, out_dir: Path, log, stream, live: bool) -> dict:
     write_json(out_dir / METRICS_NAME, metrics)
     if case.output.plots and observer.calls and not isinstance(error, KeyboardInterrupt):
         _plots(log, case, out_dir, series)
-    _timing_table(log, sim, wall)
+    _timing_table(log, sim, wall_total)
     if error is not None:
         raise error
     return metrics

@@ -1,0 +1,533 @@
+"""Runs that survive (issue 5): checkpoint and restart, kill -9 (also during a checkpoint
+write), clean stops, bad input refused with exit 2, and a property test of the loader.
+
+All runs use a 213-particle tank (tests/test_cli.py's TINY) for at most 120 steps.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from poresph import checkpoint as ckpt
+from poresph import cli, runner
+from poresph.case import Case, CaseError, load_case_text
+from poresph.output.vtu import read_pvd
+from poresph.validate import read_csv
+
+TINY = """\
+name = "tiny"
+[domain]
+length = 0.3
+height = 0.2
+particle_spacing = 0.02
+water_depth = 0.1
+[wave]
+kind = "solitary"
+amplitude = 0.02
+crest_x = 0.15
+[time]
+end = 0.12
+[output]
+interval = 0.01
+plots = false
+checkpoint_interval = 0.02
+[gauges]
+x = [0.1, 0.25]
+"""
+
+OUTPUT_FILES = ("crest.csv", "gauges.csv", "surface.csv", "particles.pvd")
+
+
+def _env(**extra) -> dict:
+    env = dict(os.environ)
+    env["NUMBA_NUM_THREADS"] = "1"
+    env.setdefault("OPENBLAS_NUM_THREADS", "1")
+    env.pop("PORESPH_TEST_KILL_IN_CHECKPOINT", None)
+    env.update(extra)
+    return env
+
+
+def _cmd(*args) -> list[str]:
+    return [sys.executable, "-m", "poresph.cli", "run", *map(str, args)]
+
+
+def _final(out: Path) -> ckpt.Snapshot:
+    snap, _ = ckpt.latest(out)
+    assert snap.reason == "end"
+    return snap
+
+
+def assert_same_run(out: Path, ref: Path, exact: bool = True) -> None:
+    """The same final particle state and the same output files (no duplicates, no gaps)."""
+    a, b = _final(out), _final(ref)
+    assert a.step_count == b.step_count and a.t == b.t
+    for name, arr in b.particles.items():
+        if exact:
+            assert np.array_equal(a.particles[name], arr), name
+        else:
+            assert np.allclose(a.particles[name], arr, rtol=1e-10, atol=1e-12), name
+    assert np.array_equal(a.ppe_iterations, b.ppe_iterations)
+    for name in OUTPUT_FILES:
+        assert (out / name).is_file() == (ref / name).is_file(), name
+        if (ref / name).is_file():
+            assert (out / name).read_bytes() == (ref / name).read_bytes(), name
+    t = read_csv(out / "crest.csv")["t"]
+    assert np.all(np.diff(t) > 0)  # no duplicates
+    if (ref / "particles.pvd").is_file():
+        for _, frame in read_pvd(out / "particles.pvd"):
+            assert (out / frame).read_bytes() == (ref / frame).read_bytes(), frame
+        assert sorted(p.name for p in (out / "particles").iterdir()) == sorted(
+            p.name for p in (ref / "particles").iterdir())
+
+
+@pytest.fixture(scope="module", autouse=True)
+def one_numba_thread():
+    """In-process runs on one thread, like the subprocesses (2 shared cores: threads hurt)."""
+    import numba
+    before = numba.get_num_threads()
+    numba.set_num_threads(1)
+    yield
+    numba.set_num_threads(before)
+
+
+@pytest.fixture(scope="module")
+def case_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("case") / "tiny.toml"
+    path.write_text(TINY)
+    return path
+
+
+@pytest.fixture(scope="module")
+def reference(case_file, tmp_path_factory):
+    """An uninterrupted run, in a subprocess like the killed ones."""
+    out = tmp_path_factory.mktemp("ref") / "run"
+    proc = subprocess.run(_cmd(case_file, "--out", out, "--quiet"), env=_env(),
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    return out
+
+
+# --- restart ------------------------------------------------------------------------------
+
+
+def test_restart_after_ctrl_c_equals_uninterrupted_run(tmp_path, monkeypatch):
+    """In-process: Ctrl-C at step 35 stops after that step with an exact checkpoint
+    (exit path 130); --resume then ends bit-identical to an uninterrupted run."""
+    case = load_case_text(TINY, overrides=["sph.shifting=1.0"])
+    ref = tmp_path / "ref"
+    runner.run_case(case, ref, quiet=True)
+
+    original = runner.Progress.__call__
+
+    def ctrl_c_at_35(self, sim):
+        original(self, sim)
+        if sim.step_count == 35:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    out = tmp_path / "out"
+    monkeypatch.setattr(runner.Progress, "__call__", ctrl_c_at_35)
+    with pytest.raises(KeyboardInterrupt) as info:
+        runner.run_case(case, out, quiet=True)
+    monkeypatch.setattr(runner.Progress, "__call__", original)
+    assert info.value.checkpoint.name == "step_000000035.h5"
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["stopped"] == "interrupted by the user" and metrics["n_steps"] == 35
+    assert read_csv(out / "crest.csv")["t"][-1] == pytest.approx(0.03)  # outputs so far
+
+    resumed = runner.run_case(None, out, quiet=True, resume=True)
+    assert resumed["resumes"] == 1 and resumed["stopped"] is None
+    assert resumed["n_steps"] == 120
+    assert_same_run(out, ref)
+    assert "resuming case 'tiny'" in (out / "log.txt").read_text()
+    assert len(ckpt.list_checkpoints(out)) == ckpt.KEEP
+
+
+def _run_until_checkpoint_then_kill(cmd, out: Path, after: int) -> None:
+    proc = subprocess.Popen(cmd, env=_env(), stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and proc.poll() is None:
+            done = [p for p in ckpt.list_checkpoints(out) if ckpt.read(p).step_count >= after]
+            if done:
+                break
+            time.sleep(0.02)
+        assert proc.poll() is None, f"the run ended before it was killed: {proc.stderr.read()}"
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == -signal.SIGKILL
+
+
+def test_kill_9_mid_run_resumes_and_matches(case_file, reference, tmp_path):
+    out = tmp_path / "run"
+    _run_until_checkpoint_then_kill(_cmd(case_file, "--out", out, "--quiet"), out, after=40)
+    assert not (out / "metrics.json").exists()  # it really died mid-run
+    # `poresph run CASE --resume --out DIR`
+    proc = subprocess.run(_cmd(case_file, "--resume", "--out", out, "--quiet"), env=_env(),
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert_same_run(out, reference)
+    assert json.loads((out / "metrics.json").read_text())["resumes"] == 1
+
+
+def test_kill_during_checkpoint_write_resumes_and_matches(case_file, reference, tmp_path):
+    out = tmp_path / "run"
+    # dies (exit 137) in its 3rd checkpoint write, between the temporary file and the rename
+    proc = subprocess.run(_cmd(case_file, "--out", out, "--quiet"),
+                          env=_env(PORESPH_TEST_KILL_IN_CHECKPOINT="3"),
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 137, proc.stderr
+    folder = ckpt.checkpoint_dir(out)
+    assert [p.name for p in folder.glob(".*.tmp")] == [".step_000000060.h5.tmp"]
+    assert [p.name for p in ckpt.list_checkpoints(out)] == ["step_000000040.h5",
+                                                           "step_000000020.h5"]
+    # also a damaged newest checkpoint is skipped for an older readable one
+    (folder / "step_000000050.h5").write_bytes(b"not hdf5")
+    proc = subprocess.run(_cmd("--resume", out), env=_env(), capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert "skipped" in proc.stdout and "cut off" in proc.stdout
+    assert not list(folder.glob(".*.tmp"))
+    assert_same_run(out, reference)
+
+
+def test_sigterm_stops_after_the_step_with_an_exact_checkpoint(case_file, reference,
+                                                               tmp_path):
+    out = tmp_path / "run"
+    proc = subprocess.Popen(_cmd(case_file, "--out", out, "--quiet"), env=_env(),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not ckpt.list_checkpoints(out) and time.monotonic() < deadline:
+            time.sleep(0.02)
+        proc.send_signal(signal.SIGTERM)
+        err = proc.communicate(timeout=120)[1]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    if proc.returncode == 0:
+        pytest.skip("the run ended before SIGTERM arrived")
+    assert proc.returncode == cli.EXIT_TERMINATED, err
+    assert "terminated (SIGTERM)" in err and f"--resume {out}" in err
+    assert json.loads((out / "metrics.json").read_text())["stopped"] == "terminated (SIGTERM)"
+    assert runner.run_case(None, out, quiet=True, resume=True)["stopped"] is None
+    assert_same_run(out, reference)
+
+
+def test_hard_interrupt_mid_step_keeps_the_last_good_state(tmp_path, monkeypatch):
+    """A KeyboardInterrupt inside a step (a second Ctrl-C) leaves the state half
+    updated: the state before that step is saved instead, and the run goes on from it."""
+    case = load_case_text(TINY, overrides=["time.end=0.05"])
+    ref = tmp_path / "ref"
+    runner.run_case(case, ref, quiet=True)
+
+    class Broken(runner.Simulation):
+        def step(self):
+            if self.step_count == 23:
+                self.P.x[:] = np.nan  # half-way through
+                raise KeyboardInterrupt
+            super().step()
+
+    out = tmp_path / "out"
+    monkeypatch.setattr(runner, "Simulation", Broken)
+    with pytest.raises(KeyboardInterrupt) as info:
+        runner.run_case(case, out, quiet=True)
+    monkeypatch.undo()
+    snap = ckpt.read(info.value.checkpoint)
+    assert snap.step_count == 23 and np.all(np.isfinite(snap.particles["x"]))
+    runner.run_case(None, out, quiet=True, resume=True)
+    a, b = _final(out), _final(ref)
+    # the multigrid hierarchy is rebuilt at the restart: equal to the PPE tolerance only
+    assert a.step_count == b.step_count
+    assert np.allclose(a.particles["x"], b.particles["x"], rtol=0, atol=1e-6)
+    assert read_csv(out / "crest.csv")["t"].tolist() == read_csv(ref / "crest.csv")["t"].tolist()
+
+
+def test_checkpoint_holds_the_state_needed_to_continue(reference):
+    import h5py
+    path = ckpt.list_checkpoints(reference)[0]
+    with h5py.File(path, "r") as f:
+        assert {"x", "y", "u", "v", "p", "rho", "mass", "kind", "surface",
+                "porosity", "ids"} <= set(f["particles"])
+        assert {"gpx", "gpy", "rho_star"} <= set(f["simulation"])
+        assert {"solver", "neighbours"} <= set(f["solver"])
+        assert f.attrs["t"] == pytest.approx(0.12) and f.attrs["step_count"] == 120
+        assert f["ppe_iterations"].shape == (120,)
+        assert f["observer"].attrs["bytes:crest.csv"] == (reference / "crest.csv").stat().st_size
+        assert load_case_text(f["case_toml"][()].decode()).name == "tiny"
+
+
+def test_resume_refusals(case_file, reference, tmp_path, capsys):
+    assert cli.main(["run", "--resume", str(tmp_path / "nothing")]) == 2
+    assert "nothing to resume" in capsys.readouterr().err
+    assert cli.main(["run", "--resume", str(reference), "--force"]) == 2
+    assert "--resume" in capsys.readouterr().err
+    assert cli.main(["run", "--resume", str(reference), "--set", "domain.length=0.5"]) == 2
+    err = capsys.readouterr().err
+    assert "domain.length" in err and "Traceback" not in err
+    assert cli.main(["run"]) == 2
+    # an existing run folder without --force or --resume: refused, both named
+    assert cli.main(["run", str(case_file), "--out", str(reference)]) == 2
+    err = capsys.readouterr().err
+    assert "--resume" in err and "--force" in err
+
+
+# --- clean stops --------------------------------------------------------------------------
+
+
+def test_unstable_case_stops_with_message_and_readable_outputs(case_file, tmp_path, capsys):
+    out = tmp_path / "run"
+    rc = cli.main(["run", str(case_file), "--out", str(out), "--quiet",
+                   "--set", "time.dt=1.0"])
+    assert rc == 3
+    err = capsys.readouterr().err
+    assert "simulation stopped at step 1" in err and "particle" in err
+    assert "try a smaller time.dt" in err and "--resume" in err
+    assert "last good state (t = 0 s, step 0)" in err and "Traceback" not in err
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert "unstable" in metrics["stopped"] and metrics["stopped_at"]["step"] == 1
+    assert read_csv(out / "crest.csv")["t"].tolist() == [0.0]
+    assert list(read_csv(out / "gauges.csv")) == ["t", "gauge_0.1", "gauge_0.25"]
+    snap, _ = ckpt.latest(out)
+    assert snap.step_count == 0 and snap.reason.startswith("stopped")
+    assert all(np.all(np.isfinite(a)) for a in snap.particles.values()
+               if a.dtype.kind == "f")
+    # after changing the case, the run continues from the last good state
+    assert cli.main(["run", "--resume", str(out), "--quiet", "--set", "time.dt=0.001",
+                     "--set", "time.end=0.01"]) == 0
+    assert read_csv(out / "crest.csv")["t"].tolist() == pytest.approx(
+        [0.0, 0.01])
+    assert json.loads((out / "metrics.json").read_text())["stopped"] is None
+
+
+# --- bad input: exit 2, the key named, no traceback ---------------------------------------
+
+POROUS = """
+[[porous.zones]]
+x = [0.0, 0.3]
+y = [0.0, 0.04]
+[porous.zones.material]
+porosity = 0.4
+grain_diameter = 0.01
+"""
+
+
+def _set(key, value):
+    return lambda text: (text, [f"{key}={value}"])
+
+
+def _edit(old, new):
+    return lambda text: (text.replace(old, new), [])
+
+
+def _append(extra):
+    return lambda text: (text + extra, [])
+
+
+BAD_INPUT = {
+    "unknown key": (_edit("water_depth", "water_dept"), ["domain.water_dept",
+                                                          "did you mean domain.water_depth"]),
+    "unknown key in --set": (_set("ppe.tolerence", "1e-7"), ["did you mean ppe.tolerance"]),
+    "wrong type": (_set("time.end", '"soon"'), ["time.end", "valid number"]),
+    "wrong type of section": (_set("fluid", "3"), ["fluid"]),
+    "missing required key": (_edit("end = 0.12\n", ""), ["time.end", "required"]),
+    "missing section": (_edit("[domain]", "[domainx]"), ["domain", "required"]),
+    "porosity above 1": (_append(POROUS.replace("0.4", "1.5")),
+                         ["porous.zones.0.material.porosity"]),
+    "porosity zero": (_append(POROUS.replace("0.4", "0")), ["porous.zones.0.material.porosity"]),
+    "zero spacing": (_set("domain.particle_spacing", "0"), ["domain.particle_spacing"]),
+    "negative spacing": (_set("domain.particle_spacing", "-0.01"), ["domain.particle_spacing"]),
+    "negative depth": (_set("domain.water_depth", "-0.1"), ["domain.water_depth"]),
+    "zero density": (_set("fluid.density", "0"), ["fluid.density"]),
+    "negative viscosity": (_set("fluid.viscosity", "-1e-3"), ["fluid.viscosity"]),
+    "wave outside the tank": (_set("wave.crest_x", "0.5"), ["wave.crest_x", "outside"]),
+    "wave breaking": (_set("wave.amplitude", "0.08"), ["wave.amplitude", "0.78"]),
+    "porous zone outside": (_append(POROUS.replace("[0.0, 0.3]", "[0.1, 0.5]")),
+                            ["porous.zones.0", "outside the tank"]),
+    "gauge outside": (_set("gauges.x", "[0.1, 0.4]"), ["gauges.x.1", "outside"]),
+    "toml syntax": (_edit("end = 0.12", "end = = 0.12"), ["TOML syntax", "line 12"]),
+    "bad --set": (lambda text: (text, ["time.end"]), ["KEY=VALUE"]),
+    "too many particles": (_set("domain.particle_spacing", "1e-6"),
+                           ["domain.particle_spacing", "memory"]),
+}
+
+
+@pytest.mark.parametrize("name", list(BAD_INPUT))
+def test_bad_input_exits_2_naming_the_key(name, tmp_path, capsys):
+    change, expected = BAD_INPUT[name]
+    text, overrides = change(TINY)
+    path = tmp_path / "case.toml"
+    path.write_text(text)
+    out = tmp_path / "out"
+    args = ["run", str(path), "--out", str(out)]
+    for item in overrides:
+        args += ["--set", item]
+    assert cli.main(args) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("poresph: error:") and "Traceback" not in err
+    for words in expected:
+        assert words in err, (words, err)
+    if name != "toml syntax":
+        assert str(path) in err or "--set" in err
+    assert not out.exists()  # refused before anything was written
+
+
+def test_output_folder_that_cannot_be_written_exits_2(tmp_path, capsys, monkeypatch):
+    path = tmp_path / "case.toml"
+    path.write_text(TINY)
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    assert cli.main(["run", str(path), "--out", str(blocker / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "cannot be created" in err and str(blocker / "out") in err
+    # a folder that exists but refuses files (root ignores permissions: simulate it)
+    real_open = open
+
+    def no_write(file, mode="r", *a, **k):
+        if "poresph-write-test" in str(file) and "w" in mode:
+            raise PermissionError(13, "Permission denied")
+        return real_open(file, mode, *a, **k)
+
+    monkeypatch.setattr("builtins.open", no_write)
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    assert cli.main(["run", str(path), "--out", str(ro)]) == 2
+    err = capsys.readouterr().err
+    assert "cannot be written" in err and "Permission denied" in err
+
+
+def test_memory_estimate_matches_the_tank_and_warns_nothing_for_small_cases():
+    from poresph.setup.tank import build_particles
+    case = load_case_text(TINY)
+    n = build_particles(case).n
+    assert abs(runner.estimate_particles(case) - n) < 0.1 * n
+    runner.check_memory(case, available=10**9)
+    with pytest.raises(CaseError, match="domain.particle_spacing"):
+        runner.check_memory(case, available=2 * runner.BYTES_PER_PARTICLE * n // 3)
+
+
+def test_boussinesq_comfort_is_a_warning_not_an_error():
+    case = load_case_text(TINY, overrides=["wave.amplitude=0.06"])  # a/d = 0.6
+    assert any("wave.amplitude" in w and "0.5" in w for w in case.warnings())
+
+
+# --- property test of the loader ----------------------------------------------------------
+
+_KEYS = [k.key for k in cli.case_keys()]
+_SCALARS = st.one_of(
+    st.none(), st.booleans(), st.integers(-10**6, 10**6),
+    st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=8),
+    st.sampled_from(["solitary", "none", "fixed", "courant", "wendland_c2", "mirror",
+                     "direct", "olaflow", "paper"]))
+_VALUES = st.recursive(_SCALARS, lambda inner: st.one_of(
+    st.lists(inner, max_size=3), st.dictionaries(st.sampled_from(
+        ["x", "y", "porosity", "material", "closure", "a", "zz"]), inner, max_size=3)),
+    max_leaves=6)
+
+
+def _toml_literal(value) -> str:
+    import tomli_w
+    if value is None:
+        return "nan"
+    try:
+        return tomli_w.dumps({"v": value}).split("=", 1)[1].strip()
+    except Exception:
+        return str(value)
+
+
+def _path_text(key: str, index: int) -> str:
+    return key.replace(".N.", f".{index}.")
+
+
+@st.composite
+def _override(draw):
+    choice = draw(st.integers(0, 3))
+    if choice == 0:  # anything at all
+        return draw(st.text(max_size=30))
+    key = _path_text(draw(st.sampled_from(_KEYS)), draw(st.integers(0, 2)))
+    if choice == 1:
+        key = key + draw(st.sampled_from(["", "x", ".0", ".q", "..", "."]))
+    return f"{key}={_toml_literal(draw(_VALUES))}"
+
+
+@st.composite
+def _document(draw):
+    choice = draw(st.integers(0, 3))
+    if choice == 0:  # random text, often not TOML
+        return draw(st.text(max_size=200))
+    if choice == 1:  # the valid case with lines dropped, doubled or cut
+        lines = TINY.splitlines()
+        out = []
+        for line in lines:
+            op = draw(st.integers(0, 9))
+            if op == 0:
+                continue
+            if op == 1:
+                out += [line, line]
+            elif op == 2:
+                out.append(line[: draw(st.integers(0, len(line)))])
+            else:
+                out.append(line)
+        return "\n".join(out)
+    import tomli_w
+    doc = draw(st.dictionaries(st.sampled_from(
+        ["name", "domain", "time", "wave", "fluid", "sph", "ppe", "porous", "output",
+         "gauges", "water_blocks", "misc"]), _VALUES, max_size=6))
+    if choice == 3:
+        base = __import__("tomllib").loads(TINY)
+        base.update(doc)
+        doc = base
+    try:
+        return tomli_w.dumps(_tomlable(doc))
+    except Exception:
+        return str(doc)
+
+
+def _tomlable(obj):
+    if isinstance(obj, dict):
+        return {str(k): _tomlable(v) for k, v in obj.items() if v is not None}
+    if isinstance(obj, list):
+        return [_tomlable(v) for v in obj if v is not None]
+    return obj
+
+
+@settings(max_examples=300, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
+@given(text=_document(), overrides=st.lists(_override(), max_size=3))
+def test_loader_gives_a_case_or_a_case_error(text, overrides):
+    try:
+        case = load_case_text(text, "fuzz.toml", overrides)
+    except CaseError as exc:
+        message = str(exc)
+        assert message and "Traceback" not in message
+        return
+    assert isinstance(case, Case)
+    # a case that loads can be written and read back
+    assert load_case_text(case.to_toml()) == case
+
+
+@settings(max_examples=100, deadline=None)
+@given(overrides=st.lists(_override(), min_size=1, max_size=4))
+def test_overrides_on_the_valid_case(overrides):
+    try:
+        case = load_case_text(TINY, "tiny.toml", overrides)
+    except CaseError:
+        return
+    assert isinstance(case, Case)
