@@ -35,6 +35,11 @@ class PressureGradient(enum.Enum):
         return {"symmetric": 0, "difference": 1, "corrected": 2}[self.value]
 
 
+class SurfaceCondition(enum.Enum):
+    DIRICHLET = "dirichlet"  # p = 0 at the flagged particles (method.md section 3)
+    GHOST = "ghost"  # p = 0 on the missing (air) part of their support; see docs/numerics.md
+
+
 class PPESource(enum.Enum):
     DENSITY_INVARIANT = "density_invariant"  # method.md (11), the paper's
     MIXED = "mixed"  # div u*/dt + alpha (rho0 - rho)/(rho0 dt^2), Asai et al. 2012
@@ -142,6 +147,9 @@ class PPE(_Section):
         True, description="set negative pressures to zero after the solve (no tension: stops sub-surface voids)")
     laplacian_correction: bool = Field(
         False, description="first-order correction of the SPH Laplacian with the last pressure gradient")
+    surface_condition: SurfaceCondition = Field(
+        SurfaceCondition.GHOST,
+        description="free-surface fluid particles: dirichlet (p = 0 at the particle, the paper) or ghost (PPE unknowns whose missing kernel support counts as p = 0 neighbours, source -div u*/dt)")
 
 
 class PorousModel(enum.Enum):

@@ -13,7 +13,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .case import Case, FreeSurfaceRule, PPESource, TimeStepping, WallPressure
+from .case import (Case, FreeSurfaceRule, PPESource, SurfaceCondition, TimeStepping,
+                   WallPressure)
 from .numerics import integrate
 from .numerics.freesurface import density_surface, divergence_surface
 from .numerics.neighbours import NeighbourList
@@ -21,8 +22,9 @@ from .numerics.porous_field import (PorousField, match_interface_pressure,
                                     match_interface_velocity)
 from .physics.porous import drag_update
 from .numerics.shifting import apply_shift, fickian_shift
-from .numerics.ppe import (PressureSolver, assemble_laplacian, density_invariant_source,
-                           mixed_source, wall_neumann_source)
+from .numerics.ppe import (PressureSolver, add_ghost_surface, assemble_laplacian,
+                           density_invariant_source, lattice_laplacian_diagonal, mixed_source,
+                           wall_neumann_source)
 from .physics import fluid
 from .physics.kernels import SUPPORT_RADIUS, lattice_position_divergence
 from .state import Particles
@@ -101,6 +103,10 @@ class Simulation:
         self._no_map = np.zeros(0, np.int64)  # dummies are PPE unknowns or mirrored, never mapped
         self.diag_scale = 8.0 / (self.rho0 * dr * dr)
         self.full_divergence = lattice_position_divergence(dr, self.h, self.kernel)
+        self.ghost = case.ppe.surface_condition is SurfaceCondition.GHOST
+        self.dirichlet = np.zeros(n, np.bool_)  # rows with p = 0 imposed
+        self.lattice_diag = lattice_laplacian_diagonal(dr, self.h, self.kernel,
+                                                       float(P.mass[0]), self.rho0)
         self.porous = PorousField(case, n) if case.porous.zones else None
         self._partner_tmp = np.full(n, -1, np.int64)
         self.damp = np.ones(n)
@@ -173,28 +179,41 @@ class Simulation:
         if self.all_fixed:
             P.surface[nr:] = P.surface[P.wall_of_dummy]
 
-        # pressure Poisson equation (11)
+        # pressure Poisson equation (11); p = 0 rows: the free surface, or with the ghost
+        # condition only the dry fixed particles (fluid surface particles stay unknowns)
+        dmask = self.dirichlet
+        dmask[:] = P.surface
+        if self.ghost:
+            dmask[:nf] = False
         if self.case.ppe.source is PPESource.DENSITY_INVARIANT:
-            density_invariant_source(self.rho_star, self.rho0, dt, nf, nu, P.surface, self.rhs)
+            density_invariant_source(self.rho_star, self.rho0, dt, nf, nu, dmask, self.rhs)
         else:
             nfrom = nf if self.all_fixed else P.n
             fluid.velocity_divergence(self.xs, self.ys, self.us, self.vs, P.mass,
                                       self.rho_star, nu, nfrom, ptr, idx, h, k, self.div)
             mixed_source(self.div, self.rho_now, self.rho0, dt, self.case.ppe.relaxation, nu,
-                         P.surface, self.rhs)
+                         dmask, self.rhs)
         if self.all_fixed:
             wall_neumann_source(self.xs, self.ys, self.us, self.vs, P.mass, self.rho_star,
-                                self.coef, nf, nu, ptr, idx, P.surface, h, k, self.rho0,
+                                self.coef, nf, nu, ptr, idx, dmask, h, k, self.rho0,
                                 self.gravity[0], self.gravity[1], P.normal_x, P.normal_y, dt,
                                 self.rhs)
         tic = self.timers.add("rest", tic)
         ppe = self.case.ppe
         mat = assemble_laplacian(self.xs, self.ys, P.mass, self.rho_star, self.coef, nu, nf, ptr,
-                                 idx, P.surface, h, k, self.diag_scale, self._no_map, self.rho0,
+                                 idx, dmask, h, k, self.diag_scale, self._no_map, self.rho0,
                                  self.gravity[0], self.gravity[1], self.rhs,
                                  nf if ppe.laplacian_correction else 0, self.gpx, self.gpy)
+        if self.ghost:
+            rows = np.flatnonzero(P.surface[:nf])
+            if rows.size:
+                # their source is the divergence of u*: no suction from the cut-off kernel
+                fluid.velocity_divergence(self.xs, self.ys, self.us, self.vs, P.mass,
+                                          self.rho_star, nf, nf, ptr, idx, h, k, self.div)
+                self.rhs[rows] = -self.div[rows] / dt
+                mat = add_ghost_surface(mat, rows, self.rho_star, self.rho0, self.lattice_diag)
         tic = self.timers.add("ppe_assembly", tic)
-        x0 = np.where(P.surface[:nu], 0.0, P.p[:nu])
+        x0 = np.where(dmask[:nu], 0.0, P.p[:nu])
         p_new, stats = self.solver.solve(mat, self.rhs, x0)
         tic = self.timers.add("ppe_solve", tic)
         self.ppe_iterations.append(stats.iterations)

@@ -126,6 +126,36 @@ def assemble_laplacian(x, y, mass, rho, coef, n_rows, n_fluid, ptr, idx, surface
     return mat
 
 
+def lattice_laplacian_diagonal(dr, h, kernel, mass, rho0) -> float:
+    """Diagonal of the flipped Shao-Lo operator for a particle with a complete square
+    lattice of neighbours at rho0. What a free-surface particle's row lacks of it is the
+    coupling to its missing (air) neighbours, where p = 0."""
+    eta2 = (ETA_FACTOR * h) ** 2
+    reach = int(2.0 * h / dr) + 1
+    total = 0.0
+    for i in range(-reach, reach + 1):
+        for j in range(-reach, reach + 1):
+            r2 = (i * dr) ** 2 + (j * dr) ** 2
+            if r2 == 0.0:
+                continue
+            f = kernel_gradient_factor(math.sqrt(r2), h, kernel)
+            total += -8.0 * mass * r2 * f / ((2 * rho0) ** 2 * (r2 + eta2))
+    return total
+
+
+def add_ghost_surface(mat, rows, rho_star, rho0, lattice_diag):
+    """ppe.surface_condition = "ghost": the surface particles ``rows`` are unknowns; the
+    part of their support that lies in the air couples them to p = 0, which adds
+    max(D_lattice (2 rho0/(rho*_i + rho0))^2 - D_i, 0) to their diagonal. The matrix
+    stays symmetric positive definite."""
+    full = lattice_diag * (2.0 * rho0 / (rho_star[rows] + rho0)) ** 2
+    extra = np.zeros(mat.shape[0])
+    extra[rows] = np.maximum(full - mat.diagonal()[rows], 0.0)
+    out = (mat + sp.diags(extra)).tocsr()
+    out.sort_indices()
+    return out
+
+
 @njit(cache=True)
 def density_invariant_source(rho_star, rho0, dt, n_fluid, n_rows, surface, out):
     """method.md (11): S_i = (rho0 - rho*_i) / (rho0 dt^2); flipped sign, zero on the surface.
