@@ -232,6 +232,8 @@ class Output(_Section):
     checkpoint_interval: float = Field(
         0.1, ge=0, description="simulated time between checkpoints (checkpoints/, for "
         "poresph run --resume); 0 = only at the end and when the run stops [s]")
+    measured_surface: Literal["liu1999_cr35"] | None = Field(
+        None, description="bundled measured free surfaces to compare with (liu1999_cr35); gives surface_mae_m")
     comparison_times: list[float] = Field(
         default_factory=list, description="times of the profile comparisons with theory [s]")
 

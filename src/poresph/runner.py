@@ -835,7 +835,27 @@ def _run(case: Case, out_dir: Path, log, stream, live: bool, snap=None,
             _log_validation(log, values)
         except Exception as exc:  # the run's outputs matter more than its validation
             log.warning("validation failed: %s: %s", type(exc).__name__, exc)
+    measured = None
+    if case.output.measured_surface and observer.calls:
+        try:
+            from .validate import surface_mae
+            mae, measured = surface_mae(case, out_dir)
+            metrics["surface_mae_m"] = mae
+            log.info("free surface vs measured (%s): mean absolute deviation %s m overall; %s",
+                     case.output.measured_surface, _fmt(mae["overall"]),
+                     ", ".join(f"t = {k} s: {v:.4f}" for k, v in mae["per_time"].items()))
+        except Exception as exc:
+            log.warning("comparison with the measurement failed: %s: %s",
+                        type(exc).__name__, exc)
     write_json(out_dir / METRICS_NAME, metrics)
+    if case.output.plots and measured:
+        try:
+            from .output import plots
+            p = plots.plot_measured_surfaces(measured, case.name, out_dir,
+                                             [z.polygon() for z in case.porous.zones])
+            log.info("plot: %s", p.relative_to(out_dir))
+        except Exception as exc:
+            log.warning("plot failed: %s: %s", type(exc).__name__, exc)
     if case.output.plots and observer.calls and not isinstance(error, KeyboardInterrupt):
         _plots(log, case, out_dir, series)
     _timing_table(log, sim, wall_total)

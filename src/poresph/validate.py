@@ -219,3 +219,39 @@ def wave_height_mre(case, t, x_crest, eta_crest) -> tuple[float, dict]:
     mre = float(np.mean(np.abs(model - theory) / theory)) if x.size else math.nan
     return mre, {"x": x, "model": model, "theory": theory, "conductivity": k_h,
                  "thickness": h_p, "x_start": x_start}
+
+
+# --- measured free surfaces (dam break through a porous dam) ------------------------------
+
+MEASURED = {"liu1999_cr35": {0.35: "b2.dat", 0.75: "b3.dat", 1.15: "b4.dat", 1.55: "b5.dat",
+                             1.95: "b6.dat"}}
+
+
+def measured_profiles(name: str) -> dict[float, np.ndarray]:
+    """{t: array (k, 2) of x, elevation above the floor} of a bundled data set."""
+    from importlib.resources import files
+    folder = files("poresph") / "data" / name.replace("liu1999_cr35", "liu1999_cr35")
+    return {t: np.loadtxt(str(folder / f)) for t, f in MEASURED[name].items()}
+
+
+def surface_mae(case, out_dir) -> tuple[dict, list]:
+    """Mean absolute deviation [m] of the model's free surface (column tops + dr/2) from
+    the measured one at the measured x, per time and overall; and the profiles to plot."""
+    out_dir = Path(out_dir)
+    data = measured_profiles(case.output.measured_surface)
+    surfaces = read_surface(out_dir / SURFACE_CSV)
+    d = case.domain.water_depth
+    per, allerr, profiles = {}, [], []
+    for t, meas in data.items():
+        match = [s for s in surfaces if abs(s[0] - t) <= TIME_MATCH]
+        if not match:
+            continue
+        _, xs, eta = match[0]
+        level = np.where(np.isfinite(eta), eta + d, 0.0)  # an empty column: dry floor
+        model = np.interp(meas[:, 0], xs, level)
+        err = np.abs(model - meas[:, 1])
+        per[time_key(t)] = float(np.mean(err))
+        allerr.append(err)
+        profiles.append((t, xs, level, meas))
+    overall = float(np.mean(np.concatenate(allerr))) if allerr else math.nan
+    return {"per_time": per, "overall": overall}, profiles

@@ -128,3 +128,22 @@ def plot_damping(series: dict, case_name: str, path: Path) -> Path:
     ax.set_title(f"{case_name}: wave height over the porous bed")
     ax.legend()
     return _save(fig, path)
+
+
+def plot_measured_surfaces(profiles, case_name: str, out_dir, zones=()) -> Path:
+    """Measured free surfaces (points) over the model's (lines) at each time."""
+    folder = _plot_dir(out_dir)
+    fig, axes = plt.subplots(len(profiles), 1, figsize=(7, 2.0 * len(profiles)), sharex=True)
+    axes = np.atleast_1d(axes)
+    for ax, (t, xs, level, meas) in zip(axes, profiles):
+        for poly in zones:
+            ax.fill(poly[:, 0], poly[:, 1], color="0.85", lw=0)
+        ax.plot(xs, level, "-", lw=1.2, label="ISPH")
+        ax.plot(meas[:, 0], meas[:, 1], "o", ms=3, label="measured")
+        ax.set_ylim(0, max(0.4, float(np.nanmax(level)) * 1.05))
+        ax.set_ylabel("y [m]")
+        ax.set_title(f"t = {t:g} s", fontsize=9)
+    axes[0].legend(fontsize=8)
+    axes[-1].set_xlabel("x [m]")
+    fig.suptitle(f"{case_name}: free surface vs measurement")
+    return _save(fig, folder / "measured_surfaces.png")
