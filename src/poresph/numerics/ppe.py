@@ -149,11 +149,9 @@ def add_ghost_surface(mat, rows, rho_star, rho0, lattice_diag):
     max(D_lattice (2 rho0/(rho*_i + rho0))^2 - D_i, 0) to their diagonal. The matrix
     stays symmetric positive definite."""
     full = lattice_diag * (2.0 * rho0 / (rho_star[rows] + rho0)) ** 2
-    extra = np.zeros(mat.shape[0])
-    extra[rows] = np.maximum(full - mat.diagonal()[rows], 0.0)
-    out = (mat + sp.diags(extra)).tocsr()
-    out.sort_indices()
-    return out
+    extra = np.maximum(full - mat.diagonal()[rows], 0.0)
+    _add_to_diagonal(mat.indptr, mat.indices, mat.data, rows.astype(np.int64), extra)
+    return mat
 
 
 @njit(cache=True)
@@ -285,6 +283,27 @@ def _axpy_norm(alpha, d, q, x, r):
     return acc
 
 
+def _coarse_inverse(dense: np.ndarray) -> np.ndarray:
+    """Inverse of the (small, SPD) coarsest matrix by Cholesky; the pseudo-inverse only
+    when it is singular (a water cluster without free surface: pressure up to a constant)."""
+    try:
+        c = np.linalg.cholesky(dense)
+        ci = np.linalg.inv(c)
+        return ci.T @ ci
+    except np.linalg.LinAlgError:
+        return np.linalg.pinv(dense)
+
+
+@njit(cache=True)
+def _add_to_diagonal(indptr, indices, data, rows, extra):
+    for r in range(rows.shape[0]):
+        i = rows[r]
+        for k in range(indptr[i], indptr[i + 1]):
+            if indices[k] == i:
+                data[k] += extra[r]
+                break
+
+
 class _Level:
     def __init__(self, A, P=None):
         self.set_matrix(A)
@@ -318,7 +337,7 @@ class MultigridPreconditioner:
         for k, lvl in enumerate(ml.levels):
             last = k == len(ml.levels) - 1
             self.levels.append(_Level(lvl.A, None if last else lvl.P))
-        self.coarse_inv = np.linalg.pinv(ml.levels[-1].A.toarray())
+        self.coarse_inv = _coarse_inverse(ml.levels[-1].A.toarray())
 
     def refresh(self, mat) -> None:
         """Keep the prolongators, take the new fine matrix and rebuild the coarse ones by
@@ -328,7 +347,7 @@ class MultigridPreconditioner:
         for k, (P, R) in enumerate(zip(self._P, self._R)):
             A = (R @ A @ P).tocsr()
             self.levels[k + 1].set_matrix(A)
-        self.coarse_inv = np.linalg.pinv(A.toarray())
+        self.coarse_inv = _coarse_inverse(A.toarray())
 
     def apply(self, r: np.ndarray, out: np.ndarray) -> None:
         top = self.levels[0]
