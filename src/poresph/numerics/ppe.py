@@ -329,7 +329,7 @@ class MultigridPreconditioner:
 
     def __init__(self, mat):
         ml = pyamg.smoothed_aggregation_solver(
-            mat, symmetry="symmetric", max_coarse=300, strength=("symmetric", {"theta": 0.0}),
+            mat, symmetry="symmetric", max_coarse=300, strength=("symmetric", {"theta": 0.1}),
             smooth=("jacobi", {"omega": 4.0 / 3.0}))
         self._P = [lvl.P.tocsr() for lvl in ml.levels[:-1]]
         self._R = [P.T.tocsr() for P in self._P]
