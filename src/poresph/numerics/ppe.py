@@ -289,9 +289,20 @@ def _coarse_inverse(dense: np.ndarray) -> np.ndarray:
     try:
         c = np.linalg.cholesky(dense)
         ci = np.linalg.inv(c)
-        return ci.T @ ci
+        return np.einsum("ki,kj->ij", ci, ci)  # ci^T ci without BLAS threads
     except np.linalg.LinAlgError:
         return np.linalg.pinv(dense)
+
+
+@njit(cache=True)
+def _dense_matvec(a, x, out):
+    """out = a x in a fixed order (BLAS results depend on its thread count, and a resumed
+    run must repeat the uninterrupted one bit for bit)."""
+    for i in range(a.shape[0]):
+        s = 0.0
+        for j in range(a.shape[1]):
+            s += a[i, j] * x[j]
+        out[i] = s
 
 
 @njit(cache=True)
@@ -358,7 +369,7 @@ class MultigridPreconditioner:
     def _cycle(self, k):
         L = self.levels[k]
         if k == len(self.levels) - 1:
-            L.x[:] = self.coarse_inv @ L.b
+            _dense_matvec(self.coarse_inv, L.b, L.x)
             return
         L.x[:] = 0.0
         _gauss_seidel(*L.A, L.x, L.b, True)
