@@ -357,6 +357,8 @@ BAD_INPUT = {
     "negative depth": (_set("domain.water_depth", "-0.1"), ["domain.water_depth"]),
     "zero density": (_set("fluid.density", "0"), ["fluid.density"]),
     "negative viscosity": (_set("fluid.viscosity", "-1e-3"), ["fluid.viscosity"]),
+    "zero viscosity": (_set("fluid.viscosity", "0"), ["fluid.viscosity"]),
+    "no water": (_set("domain.water_depth", "0"), ["domain.water_depth", "no water"]),
     "wave outside the tank": (_set("wave.crest_x", "0.5"), ["wave.crest_x", "outside"]),
     "wave breaking": (_set("wave.amplitude", "0.08"), ["wave.amplitude", "0.78"]),
     "porous zone outside": (_append(POROUS.replace("[0.0, 0.3]", "[0.1, 0.5]")),

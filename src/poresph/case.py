@@ -95,7 +95,7 @@ class WaterBlock(_Section):
 
 class Fluid(_Section):
     density: Positive = Field(1000.0, description="reference density rho0 [kg/m3]")
-    viscosity: float = Field(1.0e-3, ge=0, description="dynamic viscosity mu [Pa s]")
+    viscosity: Positive = Field(1.0e-3, description="dynamic viscosity mu, > 0 [Pa s]")
     gravity: Positive = Field(9.81, description="gravitational acceleration, downward [m/s2]")
 
 
@@ -264,6 +264,9 @@ class Case(_Section):
         if d.particle_spacing * 4 > min(d.length, d.height):
             raise ValueError(
                 "domain.particle_spacing: larger than a quarter of the tank; make it smaller")
+        if self.domain.water_depth <= 0 and not self.water_blocks:
+            raise ValueError("domain.water_depth: there is no water (depth 0 and no "
+                             "water_blocks); give a depth > 0 or add [[water_blocks]]")
         if self.wave.kind is WaveKind.SOLITARY:
             if self.domain.water_depth <= 0:
                 raise ValueError("domain.water_depth: a solitary wave needs water; set it > 0")

@@ -431,6 +431,7 @@ def _metrics(case: Case, P, sim: Simulation, wall: float, setup: float, stopped)
         "steps_per_second": sim.step_count / wall if wall > 0 else math.nan,
         "ppe_iterations_mean": float(its.mean()) if its.size else math.nan,
         "ppe_iterations_max": int(its.max()) if its.size else 0,
+        "ppe_iterations_per_step": [int(v) for v in its],
         "phase_seconds": {k: float(v) for k, v in sim.timers.seconds.items()},
         "stopped": None,
     }
@@ -848,6 +849,7 @@ def _run(case: Case, out_dir: Path, log, stream, live: bool, snap=None,
             log.warning("comparison with the measurement failed: %s: %s",
                         type(exc).__name__, exc)
     write_json(out_dir / METRICS_NAME, metrics)
+    _error_table(log, metrics)
     if case.output.plots and measured:
         try:
             from .output import plots
@@ -862,6 +864,28 @@ def _run(case: Case, out_dir: Path, log, stream, live: bool, snap=None,
     if error is not None:
         raise error
     return metrics
+
+
+def _error_table(log, metrics: dict) -> None:
+    """The short table of errors against theory / measurement that ends a run's output."""
+    rows = []
+    if "wave_height_mre" in metrics:
+        rows.append(("wave height H/H_i vs (27)-(28), mean rel. error", metrics["wave_height_mre"],
+                     "0.0354 (paper)"))
+    if "crest_height_error_max" in metrics:
+        rows.append(("crest height max |eta_c - a|/a", metrics["crest_height_error_max"], "0.05"))
+        rows.append(("crest position error [m]", metrics["crest_position_error_m"], "0.03"))
+        for t, v in metrics.get("profile_rms_over_a", {}).items():
+            rows.append((f"profile RMS/a at t = {t} s", v, "0.10"))
+    if "surface_mae_m" in metrics:
+        rows.append(("free surface vs measured, MAE [m]", metrics["surface_mae_m"]["overall"],
+                     "0.015"))
+    if not rows:
+        return
+    log.info("errors against theory and measurement:")
+    log.info("  %-50s %10s  %s", "quantity", "value", "target")
+    for name, value, target in rows:
+        log.info("  %-50s %10s  %s", name, _fmt(value), target)
 
 
 def _log_validation(log, values: dict) -> None:
