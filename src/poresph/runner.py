@@ -912,6 +912,9 @@ def _plots(log, case: Case, out_dir: Path, series) -> None:
         made = []
         if series is not None:
             made += plots.solitary_plots(series, case.name, out_dir)
+            if case.porous.zones and case.output.frames:
+                from .output.fields import porous_field_plots
+                made += porous_field_plots(case, out_dir, series)
         if case.gauges.x:
             g = plots.gauge_plot(read_csv(out_dir / GAUGES_CSV), case.name, out_dir)
             if g is not None:
