@@ -303,3 +303,10 @@ def test_tiny_run_end_to_end(case_file, tmp_path, capsys):
     # the same folder again: refused without --force
     assert cli.main(cmd[3:]) == 2
     assert "--force" in capsys.readouterr().err
+
+
+def test_docs_cases_md_is_generated_from_the_schema():
+    from pathlib import Path
+    doc = Path(__file__).resolve().parents[1] / "docs" / "cases.md"
+    assert doc.read_text() == cli.keys_markdown() + "\n" or doc.read_text() == cli.keys_markdown(), \
+        "docs/cases.md is stale: run `poresph keys --markdown > docs/cases.md`"
