@@ -120,3 +120,30 @@ def test_zone_outside_the_tank_is_refused():
     text = BED.format(model="paper").replace("x = [0.2, 0.8]", "x = [0.2, 1.8]")
     with pytest.raises(CaseError, match="porous.zones.0"):
         load_case_text(text)
+
+
+def test_pore_advection_lattice_has_the_reference_density():
+    # porous.advection = "pore": the medium holds its water on a lattice dr/sqrt(n), whose
+    # summation density is the reference density rho_ref(n) of the PPE (about n rho0)
+    from poresph.numerics.neighbours import cell_list_neighbours
+    from poresph.numerics.porous_field import ReferenceTable
+    from poresph.physics.fluid import density_summation
+    from poresph.setup.tank import build_particles
+
+    case = load_case_text(BED.format(model="volume_averaged"),
+                          overrides=['porous.advection="pore"'])
+    P = build_particles(case)
+    h = case.smoothing_length
+    ptr, idx = cell_list_neighbours(P.x, P.y, 2 * h, P.n_rows)
+    rho, rho_b = np.empty(P.n), np.empty(P.n)
+    density_summation(P.x, P.y, P.mass, P.n_rows, P.n_fluid, ptr, idx, h,
+                      case.sph.kernel.code, rho, rho_b)
+    x, y = P.x[:P.n_fluid], P.y[:P.n_fluid]
+    deep_bed = (x > 0.3) & (x < 0.7) & (y > 0.05) & (y < 0.15)
+    table = ReferenceTable(0.01, h, case.sph.kernel.code, float(P.mass[0]), 1000.0, 0.39)
+    assert np.median(rho[:P.n_fluid][deep_bed]) == pytest.approx(table.density(0.39), rel=0.01)
+    assert table.density(0.39) == pytest.approx(390.0, rel=0.1)
+    water = (y > 0.22) & (y < 0.27) & (x > 0.1) & (x < 0.9)
+    assert np.median(rho[:P.n_fluid][water]) == pytest.approx(1000.0, rel=0.01)
+    with pytest.raises(CaseError, match="advection"):
+        load_case_text(BED.format(model="paper"), overrides=['porous.advection="pore"'])

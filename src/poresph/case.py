@@ -159,6 +159,11 @@ class PorousModel(enum.Enum):
     VOLUME_AVERAGED = "volume_averaged"
 
 
+class Advection(enum.Enum):
+    DARCY = "darcy"  # particles move with the velocity they carry
+    PORE = "pore"  # volume_averaged only: particles move with u/n, sparser in the medium
+
+
 class Closure(enum.Enum):
     HUANG_VAN_GENT = "huang_van_gent"  # k_p from (18), c_f from (19): porosity, grain_diameter
     DIRECT = "direct"  # permeability and friction given
@@ -222,7 +227,16 @@ class Zone(_Section):
 class Porous(_Section):
     model: PorousModel = Field(PorousModel.PAPER, description="paper ((17) + matching (22)-(24)) or volume_averaged")
     interface_width: float | None = Field(None, gt=0, description="width B of the interface layer; default dr [m]")
+    advection: Advection = Field(
+        Advection.DARCY,
+        description="darcy (particles move with the Darcy velocity) or pore (volume_averaged only: with u/n, particle density n rho0 in the medium)")
     zones: list[Zone] = Field(default_factory=list, description="porous zones ([[porous.zones]])")
+
+    @model_validator(mode="after")
+    def _advection(self):
+        if self.advection is Advection.PORE and self.model is not PorousModel.VOLUME_AVERAGED:
+            raise ValueError('advection: "pore" needs model = "volume_averaged"')
+        return self
 
 
 class Output(_Section):

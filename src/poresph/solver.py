@@ -109,6 +109,15 @@ class Simulation:
                                                        float(P.mass[0]), self.rho0)
         self.porous = PorousField(case, n) if case.porous.zones else None
         self._partner_tmp = np.full(n, -1, np.int64)
+        # reference density and advection factor per particle: rho0 and 1, except in
+        # porous zones when particles move with the pore velocity (porous.advection)
+        self.rho_ref = np.full(n, self.rho0)
+        self.advect = np.ones(n)
+        self.ref_table = None
+        if self.porous is not None and self.porous.pore:
+            from .numerics.porous_field import ReferenceTable
+            self.ref_table = ReferenceTable(dr, self.h, self.kernel, float(P.mass[0]), self.rho0,
+                                            min(z.porosity for z in self.porous.zones))
         self.damp = np.ones(n)
         if self.porous is not None:
             self.porous.update(P.x, P.y, P.porosity)
@@ -147,6 +156,9 @@ class Simulation:
             self.porous.update(P.x, P.y, P.porosity)
             self.coef[:] = P.porosity
             self.grad_scale[:] = P.porosity
+            if self.ref_table is not None:
+                self.rho_ref[:nf] = self.ref_table.density(P.porosity[:nf])
+                self.advect[:nf] = 1.0 / P.porosity[:nf]
 
         # density at r_t (5), then the predictor (6)-(8): a = n g + nu lap u (9), (17)
         fluid.density_summation(P.x, P.y, P.mass, nr, nf, ptr, idx, h, k, self.rho_now,
@@ -173,7 +185,7 @@ class Simulation:
             divergence_surface(self.xs, self.ys, P.mass, self.rho0, nf, nr, ptr, idx, h, k,
                                self.full_divergence, sph.free_surface_threshold, P.surface)
         else:
-            density_surface(self.rho_star, self.rho_fixed, self.rho0,
+            density_surface(self.rho_star, self.rho_fixed, self.rho_ref,
                             sph.free_surface_threshold, nr, P.surface)
         nu = self.nu
         if self.all_fixed:
@@ -186,7 +198,7 @@ class Simulation:
         if self.ghost:
             dmask[:nf] = False
         if self.case.ppe.source is PPESource.DENSITY_INVARIANT:
-            density_invariant_source(self.rho_star, self.rho0, dt, nf, nu, dmask, self.rhs)
+            density_invariant_source(self.rho_star, self.rho_ref, dt, nf, nu, dmask, self.rhs)
         else:
             nfrom = nf if self.all_fixed else P.n
             fluid.velocity_divergence(self.xs, self.ys, self.us, self.vs, P.mass,
@@ -211,7 +223,12 @@ class Simulation:
                 fluid.velocity_divergence(self.xs, self.ys, self.us, self.vs, P.mass,
                                           self.rho_star, nf, nf, ptr, idx, h, k, self.div)
                 self.rhs[rows] = -self.div[rows] / dt
-                mat = add_ghost_surface(mat, rows, self.rho_star, self.rho0, self.lattice_diag)
+                if self.ref_table is None:
+                    ref, diag = self.rho0, self.lattice_diag
+                else:
+                    ref = self.rho_ref[rows]
+                    diag = self.ref_table.diagonal(P.porosity[rows])
+                mat = add_ghost_surface(mat, rows, self.rho_star, ref, diag)
         tic = self.timers.add("ppe_assembly", tic)
         x0 = np.where(dmask[:nu], 0.0, P.p[:nu])
         p_new, stats = self.solver.solve(mat, self.rhs, x0)
@@ -239,7 +256,7 @@ class Simulation:
                                 k, self.case.sph.pressure_gradient.code, P.surface, self.gx,
                                 self.gy)
         integrate.corrector(P.x, P.y, P.u, P.v, self.us, self.vs, self.gx, self.gy,
-                            self.grad_scale, dt, nf)
+                            self.grad_scale, dt, nf, self.advect)
         self.gpx[:nf] = self.gx[:nf] * self.rho0
         self.gpy[:nf] = self.gy[:nf] * self.rho0
         if sph.shifting > 0:
@@ -268,6 +285,8 @@ class Simulation:
         drag_update(P.u, P.v, self.us, self.vs, pf.alpha, pf.beta, dt, nf, self.damp)
         self.coef[:nf] = P.porosity[:nf] * self.damp[:nf]  # u_{t+1} = D (u* - dt n/rho grad p)
         self.grad_scale[:nf] = self.coef[:nf]
+        if self.ref_table is not None:  # the SPH gradient divides by rho* ~ n rho0 there
+            self.grad_scale[:nf] *= self.rho_ref[:nf] / self.rho0
         if pf.sharp:
             pf.partner[:] = -1
             for z in pf.zones:
@@ -278,7 +297,7 @@ class Simulation:
                                          x1, z.porosity, pf.width,
                                          self.case.domain.particle_spacing, self._partner_tmp)
                 np.maximum(pf.partner, self._partner_tmp, out=pf.partner)
-        integrate.advance(P.x, P.y, self.us, self.vs, dt, nf, self.xs, self.ys)
+        integrate.advance(P.x, P.y, self.us, self.vs, dt, nf, self.advect, self.xs, self.ys)
 
     # -- driver ----------------------------------------------------------------
     def output_times(self) -> np.ndarray:

@@ -20,11 +20,12 @@ from ..physics.kernels import kernel_gradient_factor
 
 
 @njit(cache=True)
-def density_surface(rho_star, rho_fixed, rho0, beta, n_rows, surface):
-    """method.md (20), applied to the water-accessible part of the support."""
+def density_surface(rho_star, rho_fixed, rho_ref, beta, n_rows, surface):
+    """method.md (20), applied to the water-accessible part of the support; ``rho_ref``
+    per particle (rho0 but in porous zones with pore-velocity advection)."""
     for i in range(n_rows):
         b = rho_fixed[i]
-        surface[i] = rho_star[i] - b < beta * (rho0 - b)
+        surface[i] = rho_star[i] - b < beta * (rho_ref[i] - b)
 
 
 @njit(cache=True, parallel=True)

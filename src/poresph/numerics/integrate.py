@@ -18,15 +18,16 @@ def predictor(x, y, u, v, ax, ay, dt, n_fluid, us, vs, xs, ys):
 
 
 @njit(cache=True)
-def advance(x, y, us, vs, dt, n_fluid, xs, ys):
-    """(8) again, r* = r_t + u* dt, after u* was changed (porous drag, interface matching)."""
+def advance(x, y, us, vs, dt, n_fluid, advect, xs, ys):
+    """(8) again, r* = r_t + u* dt / n_a, after u* was changed (porous drag, interface
+    matching); n_a = 1, or the porosity where particles move with the pore velocity."""
     for i in range(n_fluid):
-        xs[i] = x[i] + us[i] * dt
-        ys[i] = y[i] + vs[i] * dt
+        xs[i] = x[i] + us[i] * dt * advect[i]
+        ys[i] = y[i] + vs[i] * dt * advect[i]
 
 
 @njit(cache=True)
-def corrector(x, y, u, v, us, vs, gx, gy, scale, dt, n_fluid):
+def corrector(x, y, u, v, us, vs, gx, gy, scale, dt, n_fluid, advect):
     """(10), (12), (13): u_{t+1} = u* - s_i (1/rho) grad p dt, r_{t+1} = r_t + (u_t + u_{t+1}) dt / 2.
 
     s_i scales the pressure gradient (1 in water, the porosity in the paper's porous
@@ -35,8 +36,8 @@ def corrector(x, y, u, v, us, vs, gx, gy, scale, dt, n_fluid):
     for i in range(n_fluid):
         un = us[i] - scale[i] * gx[i] * dt
         vn = vs[i] - scale[i] * gy[i] * dt
-        x[i] += 0.5 * (u[i] + un) * dt
-        y[i] += 0.5 * (v[i] + vn) * dt
+        x[i] += 0.5 * (u[i] + un) * dt * advect[i]
+        y[i] += 0.5 * (v[i] + vn) * dt * advect[i]
         u[i] = un
         v[i] = vn
 

@@ -24,10 +24,10 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
-from ..case import Case, Closure, PorousModel
+from ..case import Advection, Case, Closure, PorousModel
 from ..geometry.zones import signed_distance
 from ..physics import porous
-from ..physics.kernels import kernel_gradient_factor
+from ..physics.kernels import kernel_gradient_factor, lattice_kernel_sum
 
 
 @dataclass
@@ -86,11 +86,16 @@ class PorousField:
     def __init__(self, case: Case, n: int):
         self.zones = zone_materials(case)
         self.model = case.porous.model
+        self.advection = case.porous.advection
         self.width = case.porous.interface_width or case.domain.particle_spacing
         self.alpha = np.zeros(n)
         self.beta = np.zeros(n)
         self._dist = np.zeros(n)
         self.partner = np.full(n, -1, np.int64)
+
+    @property
+    def pore(self) -> bool:
+        return self.advection is Advection.PORE
 
     @property
     def sharp(self) -> bool:
@@ -177,3 +182,30 @@ def match_interface_pressure(x, y, v, p, mass, rho, mu, n_fluid, ptr, idx, h, ke
             continue
         p[i] = p[j] + 2.0 * mu * (_dvdy(i, x, y, v, mass, rho, ptr, idx, h, kernel)
                                   - _dvdy(j, x, y, v, mass, rho, ptr, idx, h, kernel))
+
+
+def pore_lattice_spacing(dr: float, porosity: float) -> float:
+    """Spacing of a square lattice holding n times the particles per area of water's: with
+    pore-velocity advection a medium of porosity n holds its water at dr / sqrt(n)."""
+    return dr / math.sqrt(porosity)
+
+
+class ReferenceTable:
+    """Reference density and full-lattice Laplacian diagonal against porosity, for
+    pore-velocity advection: rho_ref(n) = m sum_lattice W at spacing dr/sqrt(n) (the
+    density summation of a particle at rest in the medium, about n rho0)."""
+
+    def __init__(self, dr, h, kernel, mass, rho0, n_min):
+        from .ppe import lattice_laplacian_diagonal
+        self.n = np.linspace(min(n_min, 1.0) * 0.999, 1.0, 96)
+        self.rho = np.array([mass * lattice_kernel_sum(pore_lattice_spacing(dr, q), h, kernel)
+                             for q in self.n])
+        self.rho *= rho0 / self.rho[-1]  # exactly rho0 in water
+        self.diag = np.array([lattice_laplacian_diagonal(pore_lattice_spacing(dr, q), h, kernel,
+                                                         mass, r) for q, r in zip(self.n, self.rho)])
+
+    def density(self, porosity):
+        return np.interp(porosity, self.n, self.rho)
+
+    def diagonal(self, porosity):
+        return np.interp(porosity, self.n, self.diag)

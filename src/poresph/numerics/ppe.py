@@ -144,19 +144,23 @@ def lattice_laplacian_diagonal(dr, h, kernel, mass, rho0) -> float:
 
 
 def add_ghost_surface(mat, rows, rho_star, rho0, lattice_diag):
+    # rho0 and lattice_diag: scalars, or per-row arrays (porous zones, pore advection)
     """ppe.surface_condition = "ghost": the surface particles ``rows`` are unknowns; the
     part of their support that lies in the air couples them to p = 0, which adds
     max(D_lattice (2 rho0/(rho*_i + rho0))^2 - D_i, 0) to their diagonal. The matrix
     stays symmetric positive definite."""
-    full = lattice_diag * (2.0 * rho0 / (rho_star[rows] + rho0)) ** 2
+    full = lattice_diag * (2.0 * rho0 / (rho_star[rows] + rho0)) ** 2  # arrays or scalars
     extra = np.maximum(full - mat.diagonal()[rows], 0.0)
     _add_to_diagonal(mat.indptr, mat.indices, mat.data, rows.astype(np.int64), extra)
     return mat
 
 
 @njit(cache=True)
-def density_invariant_source(rho_star, rho0, dt, n_fluid, n_rows, surface, out):
+def density_invariant_source(rho_star, rho_ref, dt, n_fluid, n_rows, surface, out):
     """method.md (11): S_i = (rho0 - rho*_i) / (rho0 dt^2); flipped sign, zero on the surface.
+
+    ``rho_ref`` is the reference density per particle: rho0, except inside porous zones
+    with pore-velocity advection, where the particles are sparser (porous_field.py).
 
     Wall rows take only compression (rho* > rho0): a fixed wall particle cannot move to
     undo a density deficit, which there comes from the kernel support reaching above the
@@ -164,12 +168,13 @@ def density_invariant_source(rho_star, rho0, dt, n_fluid, n_rows, surface, out):
     suction at the contact line.
     """
     for i in range(n_rows):
+        r0 = rho_ref[i]
         if surface[i]:
             out[i] = 0.0
         elif i < n_fluid:
-            out[i] = (rho_star[i] - rho0) / (rho0 * dt * dt)
+            out[i] = (rho_star[i] - r0) / (r0 * dt * dt)
         else:
-            out[i] = max(rho_star[i] - rho0, 0.0) / (rho0 * dt * dt)
+            out[i] = max(rho_star[i] - r0, 0.0) / (r0 * dt * dt)
 
 
 @njit(cache=True)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..case import Case, WaveKind, WaveVelocity
+from ..case import Advection, Case, WaveKind, WaveVelocity
 from ..physics.kernels import lattice_kernel_sum
 from ..physics.theory import (solitary_elevation, solitary_velocity,
                               solitary_velocity_divergence_free)
@@ -43,7 +43,44 @@ def fluid_lattice(case: Case) -> tuple[np.ndarray, np.ndarray]:
     inside = Y < level[:, None]
     for block in case.water_blocks:
         inside |= ((X > block.x[0]) & (X < block.x[1]) & (Y > block.y[0]) & (Y < block.y[1]))
-    return X[inside], Y[inside]
+    x, y = X[inside], Y[inside]
+    if case.porous.zones and case.porous.advection is Advection.PORE:
+        x, y = _pore_lattices(case, x, y)
+    return x, y
+
+
+def _in_water(case: Case, x, y):
+    wet = y < water_level(case, x)
+    for block in case.water_blocks:
+        wet |= (x > block.x[0]) & (x < block.x[1]) & (y > block.y[0]) & (y < block.y[1])
+    return wet
+
+
+def _pore_lattices(case: Case, x, y):
+    """With pore-velocity advection a zone of porosity n holds its water on a lattice of
+    spacing dr / sqrt(n) (the same mass per particle, n times the particles per area)."""
+    from ..geometry.zones import signed_distance
+    from ..numerics.porous_field import pore_lattice_spacing
+    dr = case.domain.particle_spacing
+    keep = np.ones(x.size, bool)
+    dist = np.empty(x.size)
+    xs, ys = [], []
+    for zone in case.porous.zones:
+        poly = zone.polygon()
+        signed_distance(x, y, x.size, poly, dist)
+        keep &= dist < 0.0
+        s = pore_lattice_spacing(dr, zone.material.porosity)
+        x0, x1 = max(poly[:, 0].min(), 0.0), min(poly[:, 0].max(), case.domain.length)
+        y0, y1 = max(poly[:, 1].min(), 0.0), poly[:, 1].max()
+        gx, gy = np.meshgrid(np.arange(x0 + 0.5 * s, x1, s), np.arange(y0 + 0.5 * s, y1, s),
+                             indexing="ij")
+        gx, gy = gx.ravel(), gy.ravel()
+        d2 = np.empty(gx.size)
+        signed_distance(gx, gy, gx.size, poly, d2)
+        ok = (d2 >= 0.0) & _in_water(case, gx, gy)
+        xs.append(gx[ok])
+        ys.append(gy[ok])
+    return np.concatenate([x[keep]] + xs), np.concatenate([y[keep]] + ys)
 
 
 def boundary_lattice(case: Case):
