@@ -873,10 +873,14 @@ def _error_table(log, metrics: dict) -> None:
         rows.append(("wave height H/H_i vs (27)-(28), mean rel. error", metrics["wave_height_mre"],
                      "0.0354 (paper)"))
     if "crest_height_error_max" in metrics:
-        rows.append(("crest height max |eta_c - a|/a", metrics["crest_height_error_max"], "0.05"))
-        rows.append(("crest position error [m]", metrics["crest_position_error_m"], "0.03"))
+        # against the rigid-bed solution (25): targets only where there is no bed to damp it
+        bed = "wave_height_mre" in metrics
+        tgt = (lambda v: "- (vs rigid-bed (25))") if bed else (lambda v: v)
+        rows.append(("crest height max |eta_c - a|/a", metrics["crest_height_error_max"],
+                     tgt("0.05")))
+        rows.append(("crest position error [m]", metrics["crest_position_error_m"], tgt("0.03")))
         for t, v in metrics.get("profile_rms_over_a", {}).items():
-            rows.append((f"profile RMS/a at t = {t} s", v, "0.10"))
+            rows.append((f"profile RMS/a at t = {t} s", v, tgt("0.10")))
     if "surface_mae_m" in metrics:
         rows.append(("free surface vs measured, MAE [m]", metrics["surface_mae_m"]["overall"],
                      "0.015"))
