@@ -326,6 +326,13 @@ class Case(_Section):
 
     def warnings(self) -> list[str]:
         out = []
+        if self.porous.advection is Advection.PORE:
+            for k, zone in enumerate(self.porous.zones):
+                if zone.polygon()[:, 1].min() < self.domain.water_depth - 10 * self.domain.particle_spacing:
+                    out.append(f"porous.zones.{k}: starts saturated under {self.domain.water_depth:g} m "
+                               "of still water; porous.advection = \"pore\" has gone unstable in "
+                               "that set-up (docs/numerics.md); \"darcy\" is the safe choice")
+                    break
         if self.wave.kind is WaveKind.SOLITARY:
             ratio = self.wave.amplitude / self.wave_depth
             if ratio > 0.5:
