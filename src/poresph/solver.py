@@ -187,10 +187,43 @@ class Simulation:
         else:
             density_surface(self.rho_star, self.rho_fixed, self.rho_ref,
                             sph.free_surface_threshold, nr, P.surface)
-        nu = self.nu
-        if self.all_fixed:
+        if self.all_fixed:  # dummies are dry where their wall particle is
             P.surface[nr:] = P.surface[P.wall_of_dummy]
 
+        # pressure Poisson equation (11), solved; walls and interface pressures
+        tic = self._pressure(ptr, idx, dt, tic)
+
+        # corrector (10), (12) and the position update (13)
+        fluid.pressure_gradient(self.xs, self.ys, P.p, P.mass, self.rho_star, self.rho0, nf, ptr, idx, h,
+                                k, self.case.sph.pressure_gradient.code, P.surface, self.gx,
+                                self.gy)
+        integrate.corrector(P.x, P.y, P.u, P.v, self.us, self.vs, self.gx, self.gy,
+                            self.grad_scale, dt, nf, self.advect)
+        self.gpx[:nf] = self.gx[:nf] * self.rho0
+        self.gpy[:nf] = self.gy[:nf] * self.rho0
+        if sph.shifting > 0:
+            fickian_shift(P.x, P.y, P.u, P.v, P.mass, self.rho0, nf, ptr, idx, P.surface, h, k,
+                          sph.shifting, 0.2 * self.case.domain.particle_spacing,
+                          self.ax, self.ay)
+            apply_shift(P.x, P.y, P.u, P.v, P.mass, self.rho0, nf, ptr, idx, h, k, self.ax,
+                        self.ay, self.us, self.vs)
+        P.rho[:nr] = self.rho_star[:nr]
+        self.t += dt
+        self.step_count += 1
+        bad, why = integrate.first_bad_particle(P.x, P.y, P.u, P.v, P.p, nf, nr, *self.box)
+        self.timers.add("rest", tic)
+        if bad >= 0:
+            what = "a non-finite value (NaN or inf)" if why == 1 else "left the tank"
+            raise SimulationStopped(
+                f"particle {P.ids[bad]} at ({P.x[bad]:.4g}, {P.y[bad]:.4g}) m has {what}; "
+                "the run went unstable: try a smaller time.dt (or time.courant)",
+                self.step_count, self.t, int(P.ids[bad]))
+
+    def _pressure(self, ptr, idx, dt, tic) -> float:
+        """Assemble and solve the PPE (11) at r*, then the pressures the solve does not
+        give: no tension (clamp), the paper's interface matching (24), the dummies."""
+        P, h, k = self.P, self.h, self.kernel
+        nf, nr, nu = P.n_fluid, P.n_rows, self.nu
         # pressure Poisson equation (11); p = 0 rows: the free surface, or with the ghost
         # condition only the dry fixed particles (fluid surface particles stay unknowns)
         dmask = self.dirichlet
@@ -250,32 +283,7 @@ class Simulation:
         if not self.all_fixed:
             integrate.dummy_pressures(P.p, P.x, P.y, P.wall_of_dummy, P.surface, nr, self.rho0,
                                       self.gravity[0], self.gravity[1])
-
-        # corrector (10), (12) and the position update (13)
-        fluid.pressure_gradient(self.xs, self.ys, P.p, P.mass, self.rho_star, self.rho0, nf, ptr, idx, h,
-                                k, self.case.sph.pressure_gradient.code, P.surface, self.gx,
-                                self.gy)
-        integrate.corrector(P.x, P.y, P.u, P.v, self.us, self.vs, self.gx, self.gy,
-                            self.grad_scale, dt, nf, self.advect)
-        self.gpx[:nf] = self.gx[:nf] * self.rho0
-        self.gpy[:nf] = self.gy[:nf] * self.rho0
-        if sph.shifting > 0:
-            fickian_shift(P.x, P.y, P.u, P.v, P.mass, self.rho0, nf, ptr, idx, P.surface, h, k,
-                          sph.shifting, 0.2 * self.case.domain.particle_spacing,
-                          self.ax, self.ay)
-            apply_shift(P.x, P.y, P.u, P.v, P.mass, self.rho0, nf, ptr, idx, h, k, self.ax,
-                        self.ay, self.us, self.vs)
-        P.rho[:nr] = self.rho_star[:nr]
-        self.t += dt
-        self.step_count += 1
-        bad, why = integrate.first_bad_particle(P.x, P.y, P.u, P.v, P.p, nf, nr, *self.box)
-        self.timers.add("rest", tic)
-        if bad >= 0:
-            what = "a non-finite value (NaN or inf)" if why == 1 else "left the tank"
-            raise SimulationStopped(
-                f"particle {P.ids[bad]} at ({P.x[bad]:.4g}, {P.y[bad]:.4g}) m has {what}; "
-                "the run went unstable: try a smaller time.dt (or time.courant)",
-                self.step_count, self.t, int(P.ids[bad]))
+        return tic
 
     def _porous_predictor(self, ptr, idx, dt) -> None:
         """Darcy and Forchheimer drag of (17) on u*, then (paper model) the interface
