@@ -97,6 +97,9 @@ class Fluid(_Section):
     density: Positive = Field(1000.0, description="reference density rho0 [kg/m3]")
     viscosity: Positive = Field(1.0e-3, description="dynamic viscosity mu, > 0 [Pa s]")
     gravity: Positive = Field(9.81, description="gravitational acceleration, downward [m/s2]")
+    body_force: tuple[float, float] = Field(
+        (0.0, 0.0), description="extra body acceleration [fx, fy] added to gravity; [g i, 0] "
+        "drives seepage along x under a hydraulic gradient i (cases/seepage_column.toml) [m/s2]")
 
 
 class SPH(_Section):
@@ -250,6 +253,12 @@ class Output(_Section):
         None, description="bundled measured free surfaces to compare with (liu1999_cr35); gives surface_mae_m")
     comparison_times: list[float] = Field(
         default_factory=list, description="times of the profile comparisons with theory [s]")
+    flux_window: tuple[float, float] | None = Field(
+        None, description="x range [x0, x1] where the Darcy flux (mean u of the water there) and "
+        "the pressure gradient are measured at each output time: flux.csv, metrics seepage [m]")
+    flux_after: float = Field(
+        0.0, ge=0, description="flux.csv rows from this time on are averaged into the seepage "
+        "metrics (let the start-up transient pass) [s]")
 
 
 class Gauges(_Section):
@@ -303,6 +312,14 @@ class Case(_Section):
             if poly[:, 0].min() < -1e-9 or poly[:, 0].max() > L + 1e-9 or poly[:, 1].min() < -1e-9:
                 raise ValueError(f"porous.zones.{k}: zone {zone.name!r} reaches outside the tank "
                                  f"(x in [0, {L}] m, y >= 0); move it inside")
+        fw = self.output.flux_window
+        if fw is not None:
+            if not 0.0 <= fw[0] < fw[1] <= L:
+                raise ValueError(f"output.flux_window: [{fw[0]}, {fw[1]}] m must be an increasing "
+                                 f"x range inside the tank [0, {L}] m")
+            if self.output.flux_after >= self.time.end:
+                raise ValueError(f"output.flux_after: {self.output.flux_after} s is not before "
+                                 f"time.end = {self.time.end} s; nothing would be averaged")
         for k, gx in enumerate(self.gauges.x):
             if not 0.0 <= gx <= self.domain.length:
                 raise ValueError(

@@ -848,6 +848,19 @@ def _run(case: Case, out_dir: Path, log, stream, live: bool, snap=None,
         except Exception as exc:
             log.warning("comparison with the measurement failed: %s: %s",
                         type(exc).__name__, exc)
+    if case.output.flux_window is not None and observer.calls:
+        try:
+            from .validate import seepage_metrics
+            seep = seepage_metrics(case, out_dir)
+            metrics["seepage"] = seep
+            if "error" in seep:
+                metrics["seepage_flux_error"] = seep["error"]
+            log.info("seepage in x = %s m: q = %s m/s at i = %s; Darcy-Forchheimer %s m/s "
+                     "(Forchheimer share of the drag %s)", list(case.output.flux_window),
+                     _fmt(seep["specific_discharge_m_s"]), _fmt(seep["hydraulic_gradient"]),
+                     _fmt(seep.get("darcy_forchheimer_m_s")), _fmt(seep.get("forchheimer_share")))
+        except Exception as exc:
+            log.warning("seepage comparison failed: %s: %s", type(exc).__name__, exc)
     write_json(out_dir / METRICS_NAME, metrics)
     _error_table(log, metrics)
     if case.output.plots and measured:
@@ -855,6 +868,16 @@ def _run(case: Case, out_dir: Path, log, stream, live: bool, snap=None,
             from .output import plots
             p = plots.plot_measured_surfaces(measured, case.name, out_dir,
                                              [z.polygon() for z in case.porous.zones])
+            log.info("plot: %s", p.relative_to(out_dir))
+        except Exception as exc:
+            log.warning("plot failed: %s: %s", type(exc).__name__, exc)
+    if case.output.plots and "seepage" in metrics:
+        try:
+            from .output import plots
+            from .output.writers import FLUX_CSV
+            from .validate import read_csv
+            p = plots.plot_seepage(read_csv(out_dir / FLUX_CSV), metrics["seepage"], case.name,
+                                   out_dir)
             log.info("plot: %s", p.relative_to(out_dir))
         except Exception as exc:
             log.warning("plot failed: %s: %s", type(exc).__name__, exc)
@@ -884,6 +907,9 @@ def _error_table(log, metrics: dict) -> None:
     if "surface_mae_m" in metrics:
         rows.append(("free surface vs measured, MAE [m]", metrics["surface_mae_m"]["overall"],
                      "0.015"))
+    if "seepage_flux_error" in metrics:
+        rows.append(("Darcy flux vs Darcy-Forchheimer, rel. error", metrics["seepage_flux_error"],
+                     "0.03"))
     if not rows:
         return
     log.info("errors against theory and measurement:")

@@ -67,7 +67,8 @@ class Simulation:
         self.h = case.smoothing_length
         self.kernel = case.sph.kernel.code
         self.rho0 = case.fluid.density
-        self.gravity = np.array([0.0, -case.fluid.gravity])
+        fx, fy = case.fluid.body_force
+        self.gravity = np.array([fx, fy - case.fluid.gravity])  # body acceleration g + f
         P = particles
         support = SUPPORT_RADIUS * self.h
         self.all_fixed = case.sph.wall_pressure is WallPressure.NEUMANN

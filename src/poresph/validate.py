@@ -257,3 +257,53 @@ def surface_mae(case, out_dir) -> tuple[dict, list]:
         profiles.append((t, xs, level, meas))
     overall = float(np.mean(np.concatenate(allerr))) if allerr else math.nan
     return {"per_time": per, "overall": overall}, profiles
+
+
+# --- seepage through a porous column ----------------------------------------------------
+
+
+def seepage_metrics(case, out_dir) -> dict:
+    """Measured Darcy flux in ``output.flux_window`` against Darcy-Forchheimer.
+
+    flux.csv rows with t >= ``output.flux_after`` are averaged. The hydraulic gradient in
+    the window is i = f_x / g - (dp/dx) / (rho g): the body force (the head difference per
+    unit length it stands for) plus whatever pressure gradient the water built up. The
+    theory is the steady uniform flux of physics/porous.py ``darcy_forchheimer_flux`` with
+    the volume-averaged (alpha, beta) of the material under the window, whichever porous
+    model ran, so that the paper's (17) is judged against the same law.
+    """
+    from .geometry.zones import signed_distance
+    from .numerics.porous_field import zone_materials
+    from .output.writers import FLUX_CSV
+    from .physics.porous import darcy_forchheimer_flux
+
+    data = read_csv(Path(out_dir) / FLUX_CSV)
+    t0 = case.output.flux_after
+    sel = (data["t"] >= t0 - TIME_MATCH) & np.isfinite(data["q"]) & np.isfinite(data["dpdx"])
+    if not sel.any():
+        raise ValueError(f"flux.csv has no rows at t >= output.flux_after = {t0} s")
+    q = data["q"][sel]
+    dpdx = float(np.mean(data["dpdx"][sel]))
+    g, rho = case.fluid.gravity, case.fluid.density
+    body = case.fluid.body_force[0] / g
+    gradient = body - dpdx / (rho * g)
+    out = {"specific_discharge_m_s": float(np.mean(q)),
+           "steadiness_cv": float(np.std(q) / abs(np.mean(q))) if np.mean(q) != 0 else math.nan,
+           "body_force_gradient": body, "hydraulic_gradient": gradient,
+           "rows_averaged": int(sel.sum()), "averaged_from_s": float(t0)}
+    x0, x1 = case.output.flux_window
+    cx = np.array([0.5 * (x0 + x1)])
+    cy = np.array([0.5 * case.domain.water_depth])
+    dist = np.zeros(1)
+    for mat in zone_materials(case, consistent=True):
+        signed_distance(cx, cy, 1, mat.polygon, dist)
+        if dist[0] > 0:
+            theory = darcy_forchheimer_flux(mat.alpha, mat.beta, mat.porosity, gradient, g)
+            out["darcy_forchheimer_m_s"] = theory
+            out["darcy_only_m_s"] = darcy_forchheimer_flux(mat.alpha, 0.0, mat.porosity,
+                                                          gradient, g)
+            out["forchheimer_share"] = mat.beta * abs(theory) / (mat.alpha + mat.beta * abs(theory))
+            out["error"] = abs(out["specific_discharge_m_s"] - theory) / abs(theory)
+            out["zone"] = mat.name
+            break
+    return out

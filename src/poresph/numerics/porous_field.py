@@ -42,9 +42,12 @@ class ZoneMaterial:
     top: tuple[float, float, float] | None  # (y, x0, x1) of a rectangle's top edge
 
 
-def zone_materials(case: Case) -> list[ZoneMaterial]:
+def zone_materials(case: Case, consistent: bool | None = None) -> list[ZoneMaterial]:
+    """Each zone's material reduced to (alpha, beta); ``consistent`` picks the
+    volume-averaged drag (True), the paper's (False) or the case's model (None)."""
     nu = case.fluid.viscosity / case.fluid.density
-    consistent = case.porous.model is PorousModel.VOLUME_AVERAGED
+    if consistent is None:
+        consistent = case.porous.model is PorousModel.VOLUME_AVERAGED
     out = []
     for zone in case.porous.zones:
         m = zone.material

@@ -8,6 +8,10 @@ Solitary-wave cases (series from ``poresph.validate.solitary_metrics``):
 - ``fig6_crest_position.png``: x_crest / d against t sqrt(g/d), theory (x0 + c t) / d.
 
 Any case with gauges: ``gauges.png``, eta at each gauge against t.
+
+Seepage (``output.flux_window``): ``seepage_flux.png``, the measured Darcy flux against t
+with Darcy-Forchheimer and Darcy alone; ``plot_seepage_law`` draws q against i for a
+sweep (tools/seepage_sweep.py).
 """
 
 from __future__ import annotations
@@ -147,3 +151,39 @@ def plot_measured_surfaces(profiles, case_name: str, out_dir, zones=()) -> Path:
     axes[-1].set_xlabel("x [m]")
     fig.suptitle(f"{case_name}: free surface vs measurement")
     return _save(fig, folder / "measured_surfaces.png")
+
+
+def plot_seepage(flux: dict[str, np.ndarray], seepage: dict, case_name: str, out_dir) -> Path:
+    """The Darcy flux in the window over time, with the steady laws at the measured i."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(flux["t"], flux["q"] * 1e3, "o-", ms=3, label="ISPH, mean u in the window")
+    for key, style, name in (("darcy_forchheimer_m_s", "-", "Darcy-Forchheimer"),
+                             ("darcy_only_m_s", "--", "Darcy alone")):
+        if key in seepage:
+            ax.axhline(seepage[key] * 1e3, ls=style, color="k" if style == "-" else "0.5",
+                       label=f"{name} at i = {seepage['hydraulic_gradient']:.3g}")
+    ax.axvspan(seepage["averaged_from_s"], float(flux["t"].max()), color="0.92",
+               label="averaged")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("Darcy flux q [mm/s]")
+    ax.set_ylim(bottom=0)
+    ax.set_title(f"{case_name}: seepage flux")
+    ax.legend(fontsize=8)
+    return _save(fig, _plot_dir(out_dir) / "seepage_flux.png")
+
+
+def plot_seepage_law(gradients, measured, forchheimer, darcy, title: str, path: Path) -> Path:
+    """q against i: the runs (points) over Forchheimer's and Darcy's laws (lines)."""
+    fig, ax = plt.subplots(figsize=(6, 4))
+    order = np.argsort(gradients)
+    g = np.asarray(gradients)[order]
+    ax.plot(g, np.asarray(forchheimer)[order] * 1e3, "-k", label="Darcy-Forchheimer")
+    ax.plot(g, np.asarray(darcy)[order] * 1e3, "--", color="0.5", label="Darcy alone")
+    ax.plot(g, np.asarray(measured)[order] * 1e3, "o", label="ISPH")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("hydraulic gradient i [-]")
+    ax.set_ylabel("Darcy flux q [mm/s]")
+    ax.set_title(title)
+    ax.legend()
+    return _save(fig, Path(path))

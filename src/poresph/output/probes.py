@@ -11,6 +11,8 @@ some 0.3 m averages it out and still follows the wave's curvature.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -67,3 +69,24 @@ class SurfaceProbe:
         if not np.any(good):
             return np.full(len(xs), np.nan)
         return np.interp(np.asarray(xs, float), self.x[good], eta[good])
+
+
+def window_flux(x, y, u, p, surface, n_fluid, x0, x1) -> tuple[float, float, int]:
+    """Seepage measured in the column x0 <= x < x1: (q, dp/dx, count).
+
+    q is the mean horizontal velocity of the water there, the Darcy velocity (specific
+    discharge) where particles carry it; dp/dx is the x-slope of the least-squares plane
+    p = c0 + c1 x + c2 y through the pressures of the particles not on the free surface.
+    """
+    xf, yf = x[:n_fluid], y[:n_fluid]
+    inside = (xf >= x0) & (xf < x1)
+    count = int(inside.sum())
+    if count == 0:
+        return math.nan, math.nan, 0
+    q = float(u[:n_fluid][inside].mean())
+    fit = inside & ~surface[:n_fluid]
+    if fit.sum() < 3:
+        return q, math.nan, count
+    a = np.column_stack([np.ones(int(fit.sum())), xf[fit], yf[fit]])
+    coef, *_ = np.linalg.lstsq(a, p[:n_fluid][fit], rcond=None)
+    return q, float(coef[1]), count

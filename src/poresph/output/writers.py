@@ -3,7 +3,9 @@
 - ``crest.csv``: ``t,x_crest,eta_crest`` (crest of the measured surface, probes.py);
 - ``gauges.csv``: ``t,gauge_<x>`` for each ``gauges.x`` (``gauge_1.5``: x as repr(float));
 - ``surface.csv``: ``t,x,eta``, the whole measured profile at each output time, long
-  format, empty (NaN) columns left out.
+  format, empty (NaN) columns left out;
+- ``flux.csv`` (only with ``output.flux_window``): ``t,q,dpdx,n`` the Darcy flux [m/s],
+  the pressure gradient along x [Pa/m] and the particle count in the window (probes.py).
 
 Every row is flushed as it is written, so the files are complete up to the last output
 time if the run is killed. Units: s and m.
@@ -18,7 +20,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .probes import SurfaceProbe
+from .probes import SurfaceProbe, window_flux
 from .vtu import FrameWriter
 
 CREST_CSV = "crest.csv"
@@ -26,6 +28,8 @@ GAUGES_CSV = "gauges.csv"
 SURFACE_CSV = "surface.csv"
 CREST_COLUMNS = ("t", "x_crest", "eta_crest")
 SURFACE_COLUMNS = ("t", "x", "eta")
+FLUX_CSV = "flux.csv"
+FLUX_COLUMNS = ("t", "q", "dpdx", "n")
 
 
 def format_value(value) -> str:
@@ -102,6 +106,9 @@ class Observer:
         self.gauges = CsvSeries(self.out_dir / GAUGES_CSV, gauge_columns(self.gauge_x), append)
         self.surface = CsvSeries(self.out_dir / SURFACE_CSV, SURFACE_COLUMNS, append)
         self.frames = FrameWriter(self.out_dir, resume=append) if case.output.frames else None
+        self.flux_window = case.output.flux_window
+        self.flux = (CsvSeries(self.out_dir / FLUX_CSV, FLUX_COLUMNS, append)
+                     if self.flux_window is not None else None)
         self.calls = 0
         self.last_crest: tuple[float, float] = (math.nan, math.nan)
 
@@ -118,13 +125,18 @@ class Observer:
             self.gauges.row([t])
         good = np.isfinite(eta)
         self.surface.rows((t, xi, ei) for xi, ei in zip(self.probe.x[good], eta[good]))
+        if self.flux is not None:
+            q, dpdx, count = window_flux(P.x, P.y, P.u, P.p, P.surface, P.n_fluid,
+                                         *self.flux_window)
+            self.flux.row((t, q, dpdx, count))
         if self.frames is not None:
             self.frames.write(t, P)
         self.calls += 1
 
     def close(self) -> None:
-        for w in (self.crest, self.gauges, self.surface):
-            w.close()
+        for w in (self.crest, self.gauges, self.surface, self.flux):
+            if w is not None:
+                w.close()
 
     def __enter__(self):
         return self

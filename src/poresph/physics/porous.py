@@ -64,6 +64,19 @@ def olaflow_drag(a, b, keulegan_carpenter, grain_diameter, porosity, kinematic_v
     return n * big_a_over_rho, n * big_b_over_rho
 
 
+def darcy_forchheimer_flux(alpha, beta, porosity, gradient, gravity):
+    """Steady uniform seepage: the Darcy velocity q [m/s] that solves the momentum
+    equation of the module docstring with Du/Dt = 0, (alpha + beta |q|) q = n g i, for a
+    hydraulic gradient i [-] along the flow (body force g i and/or -(1/rho g) dp/dx).
+
+    With the volume-averaged alpha, beta of (18)-(19) this is Forchheimer's law in Ward's
+    form, i = nu q / (g k_p) + c_f q^2 / (g sqrt(k_p)). Root taken in the form
+    2 n g i / (alpha + sqrt(alpha^2 + 4 beta n g |i|)), exact also when beta = 0.
+    """
+    drive = porosity * gravity * gradient
+    return 2.0 * drive / (alpha + math.sqrt(alpha * alpha + 4.0 * beta * abs(drive)))
+
+
 def equivalent_permeability(alpha, porosity, kinematic_viscosity):
     """The k_p whose Darcy term n nu / k_p equals alpha (for the log) [m2]."""
     return porosity * kinematic_viscosity / alpha if alpha > 0 else math.inf
