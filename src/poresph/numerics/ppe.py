@@ -355,6 +355,11 @@ class MultigridPreconditioner:
             self.levels.append(_Level(lvl.A, None if last else lvl.P))
         self.coarse_inv = _coarse_inverse(ml.levels[-1].A.toarray())
 
+    def set_fine(self, mat) -> None:
+        """Take the new fine matrix only; the coarse operators stay those of an earlier
+        step (the V-cycle stays symmetric positive definite, so CG still applies)."""
+        self.levels[0].set_matrix(mat)
+
     def refresh(self, mat) -> None:
         """Keep the prolongators, take the new fine matrix and rebuild the coarse ones by
         Galerkin products R A P: a few sparse products instead of a new aggregation."""
@@ -395,14 +400,21 @@ class PressureSolver:
     move a fraction of dr per step): it is rebuilt when the unknowns change in number,
     when CG needs clearly more iterations than just after a rebuild, or every
     ``max_reuse`` solves. Warm start from the last pressure.
+
+    Between rebuilds the smoother works on each step's own matrix while the coarse
+    operators stay those of the rebuild; ``refresh_interval`` > 0 recomputes them by
+    Galerkin products every that many solves instead. Measured (docs/performance.md):
+    the refresh costs ~30 ms a step at 20k unknowns and does not lower the iteration
+    count, so it is off by default.
     """
 
     def __init__(self, tolerance: float, max_iterations: int, rebuild_factor: float = 2.0,
-                 max_reuse: int = 50):
+                 max_reuse: int = 50, refresh_interval: int = 0):
         self.tolerance = float(tolerance)
         self.max_iterations = int(max_iterations)
         self.rebuild_factor = float(rebuild_factor)
         self.max_reuse = int(max_reuse)
+        self.refresh_interval = int(refresh_interval)
         self._pre = None
         self._n = -1
         self._uses = 0
@@ -420,8 +432,10 @@ class PressureSolver:
         if self._pre is None or self._n != mat.shape[0] or self._uses >= self.max_reuse:
             self._build(mat)
             rebuilt = True
-        else:
+        elif self.refresh_interval > 0 and self._uses % self.refresh_interval == 0:
             self._pre.refresh(mat)
+        else:
+            self._pre.set_fine(mat)
         cap = self.max_iterations
         if not rebuilt and self._fresh_iterations is not None:
             # a stale hierarchy gets a budget; past it, building a new one is cheaper
