@@ -310,6 +310,114 @@ def _dense_matvec(a, x, out):
         out[i] = s
 
 
+def _flatten(mats):
+    """Concatenate CSR matrices: (indptr, indices, data, ptr_offset, nnz_offset); matrix k
+    is indptr[ptr_offset[k]:ptr_offset[k+1]] (local values), its entries from nnz_offset[k]."""
+    mats = [m.tocsr() for m in mats]
+    ptr_off = np.zeros(len(mats) + 1, np.int64)
+    nnz_off = np.zeros(len(mats) + 1, np.int64)
+    for k, m in enumerate(mats):
+        ptr_off[k + 1] = ptr_off[k] + m.shape[0] + 1
+        nnz_off[k + 1] = nnz_off[k] + m.nnz
+    if not mats:
+        return (np.zeros(1, np.int64), np.zeros(1, np.int32), np.zeros(1), ptr_off, nnz_off)
+    return (np.concatenate([m.indptr.astype(np.int64) for m in mats]),
+            np.concatenate([m.indices.astype(np.int32) for m in mats]),
+            np.concatenate([m.data.astype(np.float64) for m in mats]), ptr_off, nnz_off)
+
+
+@njit(cache=True)
+def _part(ptr, idx, dat, ptr_off, nnz_off, k):
+    """Matrix k of a flattened set (views, no copies)."""
+    p0, p1 = ptr_off[k], ptr_off[k + 1]
+    n0, n1 = nnz_off[k], nnz_off[k + 1]
+    return ptr[p0:p1], idx[n0:n1], dat[n0:n1]
+
+
+@njit(cache=True)
+def _vcycle(fa_ptr, fa_idx, fa_dat, ca, pp, rr, vec_off, coarse_inv, xs, bs, rs, b, out):
+    """One symmetric V-cycle z = M^-1 b: forward Gauss-Seidel, restrict, ..., the coarsest
+    level by its dense inverse, ..., prolong, backward Gauss-Seidel. ``ca``: the coarse
+    matrices (levels 1..), ``pp``/``rr``: prolongators/restrictors (flattened, _flatten);
+    xs, bs, rs: level vectors concatenated at vec_off."""
+    n_levels = vec_off.shape[0] - 1
+    top = n_levels - 1
+    bs[vec_off[0]:vec_off[1]] = b
+    for k in range(top):
+        x = xs[vec_off[k]:vec_off[k + 1]]
+        bk = bs[vec_off[k]:vec_off[k + 1]]
+        r = rs[vec_off[k]:vec_off[k + 1]]
+        if k == 0:
+            a_ptr, a_idx, a_dat = fa_ptr, fa_idx, fa_dat
+        else:
+            a_ptr, a_idx, a_dat = _part(ca[0], ca[1], ca[2], ca[3], ca[4], k - 1)
+        x[:] = 0.0
+        _gauss_seidel(a_ptr, a_idx, a_dat, x, bk, True)
+        _residual(a_ptr, a_idx, a_dat, x, bk, r)
+        r_ptr, r_idx, r_dat = _part(rr[0], rr[1], rr[2], rr[3], rr[4], k)
+        _spmv(r_ptr, r_idx, r_dat, r, bs[vec_off[k + 1]:vec_off[k + 2]])
+    _dense_matvec(coarse_inv, bs[vec_off[top]:vec_off[top + 1]], xs[vec_off[top]:vec_off[top + 1]])
+    for k in range(top - 1, -1, -1):
+        x = xs[vec_off[k]:vec_off[k + 1]]
+        bk = bs[vec_off[k]:vec_off[k + 1]]
+        r = rs[vec_off[k]:vec_off[k + 1]]
+        if k == 0:
+            a_ptr, a_idx, a_dat = fa_ptr, fa_idx, fa_dat
+        else:
+            a_ptr, a_idx, a_dat = _part(ca[0], ca[1], ca[2], ca[3], ca[4], k - 1)
+        p_ptr, p_idx, p_dat = _part(pp[0], pp[1], pp[2], pp[3], pp[4], k)
+        _spmv(p_ptr, p_idx, p_dat, xs[vec_off[k + 1]:vec_off[k + 2]], r)
+        for i in range(x.shape[0]):
+            x[i] += r[i]
+        _gauss_seidel(a_ptr, a_idx, a_dat, x, bk, False)
+    out[:] = xs[vec_off[0]:vec_off[1]]
+
+
+@njit(cache=True)
+def _dot(a, b):
+    s = 0.0
+    for i in range(a.shape[0]):
+        s += a[i] * b[i]
+    return s
+
+
+@njit(cache=True)
+def _pcg(a_ptr, a_idx, a_dat, ca, pp, rr, vec_off, coarse_inv, xs, bs, rs, rhs, x, tol,
+         max_iterations, r, z, d, q):
+    """Conjugate gradients on A x = rhs preconditioned by _vcycle, from the x given;
+    stops at |r| <= tol |rhs|. Returns (iterations, relative residual)."""
+    bnorm = math.sqrt(_dot(rhs, rhs))
+    if bnorm == 0.0:
+        x[:] = 0.0
+        return 0, 0.0
+    _residual(a_ptr, a_idx, a_dat, x, rhs, r)
+    res = math.sqrt(_dot(r, r)) / bnorm
+    if res <= tol:
+        return 0, res
+    _vcycle(a_ptr, a_idx, a_dat, ca, pp, rr, vec_off, coarse_inv, xs, bs, rs, r, z)
+    d[:] = z
+    rz = _dot(r, z)
+    its = 0
+    while its < max_iterations:
+        _spmv(a_ptr, a_idx, a_dat, d, q)
+        dq = _dot(d, q)
+        if dq <= 0.0:
+            break
+        alpha = rz / dq
+        rr2 = _axpy_norm(alpha, d, q, x, r)
+        its += 1
+        res = math.sqrt(rr2) / bnorm
+        if res <= tol:
+            break
+        _vcycle(a_ptr, a_idx, a_dat, ca, pp, rr, vec_off, coarse_inv, xs, bs, rs, r, z)
+        rz_new = _dot(r, z)
+        beta = rz_new / rz
+        for i in range(d.shape[0]):
+            d[i] = z[i] + beta * d[i]
+        rz = rz_new
+    return its, res
+
+
 @njit(cache=True)
 def _add_to_diagonal(indptr, indices, data, rows, extra):
     for r in range(rows.shape[0]):
@@ -320,28 +428,10 @@ def _add_to_diagonal(indptr, indices, data, rows, extra):
                 break
 
 
-class _Level:
-    def __init__(self, A, P=None):
-        self.set_matrix(A)
-        self.n = A.shape[0]
-        if P is not None:
-            P = P.tocsr()
-            R = P.T.tocsr()
-            self.P = (P.indptr.astype(np.int64), P.indices.astype(np.int32), P.data.astype(np.float64))
-            self.R = (R.indptr.astype(np.int64), R.indices.astype(np.int32), R.data.astype(np.float64))
-            self.nc = P.shape[1]
-        self.x = np.zeros(self.n)
-        self.b = np.zeros(self.n)
-        self.r = np.zeros(self.n)
-
-    def set_matrix(self, A) -> None:
-        A = A.tocsr()
-        self.A = (A.indptr.astype(np.int64), A.indices.astype(np.int32), A.data.astype(np.float64))
-
-
 class MultigridPreconditioner:
     """A symmetric V-cycle (Gauss-Seidel forward before, backward after) over a pyamg
-    smoothed-aggregation hierarchy, applied by compiled loops."""
+    smoothed-aggregation hierarchy, applied by one compiled call (_vcycle); the levels
+    are kept as flattened CSR arrays."""
 
     def __init__(self, mat):
         ml = pyamg.smoothed_aggregation_solver(
@@ -349,47 +439,47 @@ class MultigridPreconditioner:
             smooth=("jacobi", {"omega": 4.0 / 3.0}))
         self._P = [lvl.P.tocsr() for lvl in ml.levels[:-1]]
         self._R = [P.T.tocsr() for P in self._P]
-        self.levels = []
-        for k, lvl in enumerate(ml.levels):
-            last = k == len(ml.levels) - 1
-            self.levels.append(_Level(lvl.A, None if last else lvl.P))
-        self.coarse_inv = _coarse_inverse(ml.levels[-1].A.toarray())
+        self.pp = _flatten(self._P)
+        self.rr = _flatten(self._R)
+        sizes = [lvl.A.shape[0] for lvl in ml.levels]
+        self.vec_off = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+        self.xs = np.zeros(self.vec_off[-1])
+        self.bs = np.zeros(self.vec_off[-1])
+        self.rs = np.zeros(self.vec_off[-1])
+        self._set_levels([lvl.A for lvl in ml.levels])
+        self.set_fine(mat)
+
+    def _set_levels(self, mats) -> None:
+        """All levels' matrices, the finest first: levels 1 .. L-2 are kept in CSR, the
+        coarsest is inverted densely (a one-level hierarchy is just that inverse)."""
+        self.ca = _flatten(mats[1:-1])
+        self.coarse_inv = _coarse_inverse(mats[-1].toarray())
 
     def set_fine(self, mat) -> None:
         """Take the new fine matrix only; the coarse operators stay those of an earlier
         step (the V-cycle stays symmetric positive definite, so CG still applies)."""
-        self.levels[0].set_matrix(mat)
+        A = mat.tocsr()
+        self.fine = (A.indptr.astype(np.int64), A.indices.astype(np.int32),
+                     A.data.astype(np.float64))
 
     def refresh(self, mat) -> None:
         """Keep the prolongators, take the new fine matrix and rebuild the coarse ones by
         Galerkin products R A P: a few sparse products instead of a new aggregation."""
         A = mat.tocsr()
-        self.levels[0].set_matrix(A)
-        for k, (P, R) in enumerate(zip(self._P, self._R)):
-            A = (R @ A @ P).tocsr()
-            self.levels[k + 1].set_matrix(A)
-        self.coarse_inv = _coarse_inverse(A.toarray())
+        self.set_fine(A)
+        mats = [A]
+        for P, R in zip(self._P, self._R):
+            mats.append((R @ mats[-1] @ P).tocsr())
+        self._set_levels(mats)
 
     def apply(self, r: np.ndarray, out: np.ndarray) -> None:
-        top = self.levels[0]
-        top.b[:] = r
-        self._cycle(0)
-        out[:] = top.x
+        _vcycle(*self.fine, self.ca, self.pp, self.rr, self.vec_off, self.coarse_inv,
+                self.xs, self.bs, self.rs, r, out)
 
-    def _cycle(self, k):
-        L = self.levels[k]
-        if k == len(self.levels) - 1:
-            _dense_matvec(self.coarse_inv, L.b, L.x)
-            return
-        L.x[:] = 0.0
-        _gauss_seidel(*L.A, L.x, L.b, True)
-        _residual(*L.A, L.x, L.b, L.r)
-        C = self.levels[k + 1]
-        _spmv(*L.R, L.r, C.b)
-        self._cycle(k + 1)
-        _spmv(*L.P, C.x, L.r)
-        L.x += L.r
-        _gauss_seidel(*L.A, L.x, L.b, False)
+    def pcg(self, rhs, x, tol, max_iterations, work) -> tuple[int, float]:
+        """CG with this V-cycle on the fine matrix, x updated in place (_pcg)."""
+        return _pcg(*self.fine, self.ca, self.pp, self.rr, self.vec_off, self.coarse_inv,
+                    self.xs, self.bs, self.rs, rhs, x, tol, max_iterations, *work)
 
 
 class PressureSolver:
@@ -419,6 +509,7 @@ class PressureSolver:
         self._n = -1
         self._uses = 0
         self._fresh_iterations = None
+        self._work = None
         self.rebuilds = 0
 
     def _build(self, mat):
@@ -452,36 +543,10 @@ class PressureSolver:
         return p, SolveStats(its, res, res <= self.tolerance, rebuilt)
 
     def _cg(self, mat, rhs, x0, max_iterations):
-        A = (mat.indptr.astype(np.int64), mat.indices, mat.data)
-        bnorm = float(np.sqrt(rhs @ rhs))
-        if bnorm == 0.0:
-            return np.zeros_like(rhs), 0, 0.0
+        """Preconditioned CG from x0 (compiled: MultigridPreconditioner.pcg)."""
+        n = rhs.shape[0]
+        if self._work is None or self._work[0].shape[0] != n:
+            self._work = tuple(np.empty(n) for _ in range(4))
         x = x0.copy()
-        r = np.empty_like(rhs)
-        _residual(*A, x, rhs, r)
-        res = float(np.sqrt(r @ r)) / bnorm
-        if res <= self.tolerance:
-            return x, 0, res
-        z = np.empty_like(rhs)
-        q = np.empty_like(rhs)
-        self._pre.apply(r, z)
-        d = z.copy()
-        rz = float(r @ z)
-        its = 0
-        while its < max_iterations:
-            _spmv(*A, d, q)
-            dq = float(d @ q)
-            if dq <= 0.0:
-                break
-            alpha = rz / dq
-            rr = _axpy_norm(alpha, d, q, x, r)
-            its += 1
-            res = float(np.sqrt(rr)) / bnorm
-            if res <= self.tolerance:
-                break
-            self._pre.apply(r, z)
-            rz_new = float(r @ z)
-            d *= rz_new / rz
-            d += z
-            rz = rz_new
-        return x, its, res
+        its, res = self._pre.pcg(rhs, x, self.tolerance, max_iterations, self._work)
+        return x, int(its), float(res)
