@@ -13,7 +13,7 @@ sign is flipped so that the matrix is positive definite (an M-matrix); the syste
 with S_i the chosen source term. An optional per-particle factor c_i multiplies the
 operator (pair weight (c_i + c_j)/2), used by porous formulations; c = 1 in water.
 
-The system is solved by conjugate gradients preconditioned with a smoothed-aggregation
+The system is solved by conjugate gradients preconditioned with a classical (Ruge-Stueben)
 algebraic multigrid V-cycle (pyamg), warm-started from the last pressure. The multigrid
 hierarchy is kept and reused as preconditioner while the iteration count stays close to
 what a fresh hierarchy gives; it is rebuilt when it degrades.
@@ -430,13 +430,14 @@ def _add_to_diagonal(indptr, indices, data, rows, extra):
 
 class MultigridPreconditioner:
     """A symmetric V-cycle (Gauss-Seidel forward before, backward after) over a pyamg
-    smoothed-aggregation hierarchy, applied by one compiled call (_vcycle); the levels
-    are kept as flattened CSR arrays."""
+    classical-AMG hierarchy, applied by one compiled call (_vcycle); the levels are kept
+    as flattened CSR arrays."""
 
     def __init__(self, mat):
-        ml = pyamg.smoothed_aggregation_solver(
-            mat, symmetry="symmetric", max_coarse=300, strength=("symmetric", {"theta": 0.1}),
-            smooth=("jacobi", {"omega": 4.0 / 3.0}))
+        # classical (Ruge-Stueben) coarsening: the SPH Laplacian is an M-matrix, and on it
+        # the iteration count stays at 4-5 from 2e4 to 3.2e5 unknowns where smoothed
+        # aggregation went from 6 to 10-11 (docs/performance.md)
+        ml = pyamg.ruge_stuben_solver(mat, max_coarse=300)
         self._P = [lvl.P.tocsr() for lvl in ml.levels[:-1]]
         self._R = [P.T.tocsr() for P in self._P]
         self.pp = _flatten(self._P)
@@ -485,7 +486,7 @@ class MultigridPreconditioner:
 class PressureSolver:
     """Preconditioned conjugate gradients with a reused algebraic-multigrid V-cycle.
 
-    The hierarchy (pyamg smoothed aggregation) is built from one step's matrix and kept
+    The hierarchy (pyamg classical AMG) is built from one step's matrix and kept
     as preconditioner for the following steps, whose matrices differ little (particles
     move a fraction of dr per step): it is rebuilt when the unknowns change in number,
     when CG needs clearly more iterations than just after a rebuild, or every
