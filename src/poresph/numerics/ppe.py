@@ -428,16 +428,28 @@ def _add_to_diagonal(indptr, indices, data, rows, extra):
                 break
 
 
+def build_hierarchy(mat):
+    """The multigrid levels (pyamg MultilevelSolver). Classical (Ruge-Stueben) coarsening:
+    the SPH Laplacian is an M-matrix, and on it the iteration count stays at 4-5 from 2e4
+    to 3.2e5 unknowns where smoothed aggregation went from 6 to 10-11
+    (docs/performance.md)."""
+    return pyamg.ruge_stuben_solver(mat, max_coarse=300)
+
+
+def build_sa_hierarchy(mat):
+    """The smoothed-aggregation hierarchy used before (for comparisons)."""
+    return pyamg.smoothed_aggregation_solver(
+        mat, symmetry="symmetric", max_coarse=300, strength=("symmetric", {"theta": 0.1}),
+        smooth=("jacobi", {"omega": 4.0 / 3.0}))
+
+
 class MultigridPreconditioner:
     """A symmetric V-cycle (Gauss-Seidel forward before, backward after) over a pyamg
     classical-AMG hierarchy, applied by one compiled call (_vcycle); the levels are kept
     as flattened CSR arrays."""
 
     def __init__(self, mat):
-        # classical (Ruge-Stueben) coarsening: the SPH Laplacian is an M-matrix, and on it
-        # the iteration count stays at 4-5 from 2e4 to 3.2e5 unknowns where smoothed
-        # aggregation went from 6 to 10-11 (docs/performance.md)
-        ml = pyamg.ruge_stuben_solver(mat, max_coarse=300)
+        ml = build_hierarchy(mat)
         self._P = [lvl.P.tocsr() for lvl in ml.levels[:-1]]
         self._R = [P.T.tocsr() for P in self._P]
         self.pp = _flatten(self._P)
