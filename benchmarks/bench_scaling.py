@@ -37,6 +37,8 @@ end = 100.0
 dt = {dt}
 [ppe]
 tolerance = 1.0e-4
+multigrid = "{mg}"
+coarse_refresh = 0
 [output]
 frames = false
 plots = false
@@ -57,13 +59,15 @@ end = 100.0
 dt = {dt}
 [ppe]
 tolerance = 1.0e-4
+multigrid = "{mg}"
+coarse_refresh = 0
 [output]
 frames = false
 plots = false
 """
 
 
-def one(kind: str, target: int, steps: int) -> dict:
+def one(kind: str, target: int, steps: int, multigrid: str = "classical") -> dict:
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     from poresph.case import load_case_text
     from poresph.setup.tank import build_particles
@@ -72,11 +76,11 @@ def one(kind: str, target: int, steps: int) -> dict:
     if kind == "still":  # 2:1 tank, half full: ~ (L/dr) (L/(4 dr)) fluid particles
         L = 2.0
         dr = math.sqrt(L * L / 4.0 / target)
-        text = STILL.format(L=L, H=L / 2, dr=dr, d=L / 4, dt=min(1e-3, 0.1 * dr))
+        text = STILL.format(L=L, H=L / 2, dr=dr, d=L / 4, dt=min(1e-3, 0.1 * dr), mg=multigrid)
     else:  # PySPH's dam break shape: 1 x 2 column in a 4 x 4 tank, scaled
         L = 4.0
         dr = math.sqrt(2.0 / target)
-        text = DAMBREAK.format(L=L, a=1.0, b=2.0, dr=dr, dt=min(1e-3, 0.1 * dr))
+        text = DAMBREAK.format(L=L, a=1.0, b=2.0, dr=dr, dt=min(1e-3, 0.1 * dr), mg=multigrid)
     case = load_case_text(text)
     P = build_particles(case)
     sim = Simulation(case, P)
@@ -101,17 +105,20 @@ def main() -> None:
     ap.add_argument("--sizes", default="5e3,2e4,8e4,3.2e5,1.3e6")
     ap.add_argument("--steps", type=int, default=20)
     ap.add_argument("--kinds", default="still,dambreak")
+    ap.add_argument("--multigrid", default="classical", choices=["classical", "smoothed_aggregation"],
+                    help="ppe.multigrid of the benchmark cases")
     ap.add_argument("--no-record", action="store_true")
-    ap.add_argument("--one", nargs=3, help=argparse.SUPPRESS)
+    ap.add_argument("--one", nargs=4, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.one:
-        print(json.dumps(one(args.one[0], int(float(args.one[1])), int(args.one[2]))))
+        print(json.dumps(one(args.one[0], int(float(args.one[1])), int(args.one[2]), args.one[3])))
         return
     rows = []
     for kind in args.kinds.split(","):
         for size in args.sizes.split(","):
             steps = args.steps if float(size) < 5e5 else max(5, args.steps // 4)
-            out = subprocess.run([sys.executable, __file__, "--one", kind, size, str(steps)],
+            out = subprocess.run([sys.executable, __file__, "--one", kind, size, str(steps),
+                                  args.multigrid],
                                  capture_output=True, text=True)
             if out.returncode != 0:
                 print(out.stderr[-2000:], file=sys.stderr)
@@ -128,7 +135,8 @@ def main() -> None:
     print(text)
     if not args.no_record:
         record("bench_scaling", "Per step, after one warm-up step. `python benchmarks/"
-               f"bench_scaling.py --sizes {args.sizes} --steps {args.steps}`\n\n" + text)
+               f"bench_scaling.py --sizes {args.sizes} --steps {args.steps} --multigrid "
+               f"{args.multigrid}`\n\n" + text)
 
 
 if __name__ == "__main__":

@@ -45,6 +45,11 @@ class PPESource(enum.Enum):
     MIXED = "mixed"  # div u*/dt + alpha (rho0 - rho)/(rho0 dt^2), Asai et al. 2012
 
 
+class Multigrid(enum.Enum):
+    SMOOTHED_AGGREGATION = "smoothed_aggregation"  # pyamg SA: robust on every shipped case
+    CLASSICAL = "classical"  # pyamg Ruge-Stueben: iterations independent of N (docs/performance.md)
+
+
 class WallPressure(enum.Enum):
     # every fixed particle (wall and dummy rows) is a PPE unknown with a Neumann row
     # dp/dn = rho (g - a*).n; stable at the contact line (docs/numerics.md)
@@ -145,6 +150,11 @@ class PPE(_Section):
     source: PPESource = Field(PPESource.DENSITY_INVARIANT, description="density_invariant (11) or mixed")
     relaxation: float = Field(0.05, ge=0, le=1, description="alpha of the mixed source [-]")
     tolerance: float = Field(1.0e-6, gt=0, lt=1, description="relative residual of the CG solve [-]")
+    coarse_refresh: int = Field(
+        1, ge=0, description="CG solves between Galerkin refreshes of the multigrid's coarse operators while a hierarchy is reused; 1 = every step, 0 = never (faster; changed the porous dam break's surface by up to 2 cm at tolerance 1e-5, docs/performance.md) [-]")
+    multigrid: Multigrid = Field(
+        Multigrid.SMOOTHED_AGGREGATION,
+        description="AMG preconditioner: smoothed_aggregation (robust on all shipped cases) or classical (Ruge-Stueben: CG iterations independent of the particle count, faster on large tanks; failed on the porous dam break, docs/performance.md)")
     max_iterations: int = Field(200, ge=1, description="iteration cap of the CG solve [-]")
     clamp_negative: bool = Field(
         True, description="set negative pressures to zero after the solve (no tension: stops sub-surface voids)")

@@ -75,7 +75,9 @@ class Simulation:
         self.nu = P.n if self.all_fixed else P.n_rows  # PPE unknowns
         self.neighbours = NeighbourList(support, case.sph.neighbour_skin * support,
                                         n_rows=self.nu, n_moving=P.n_fluid)
-        self.solver = PressureSolver(case.ppe.tolerance, case.ppe.max_iterations)
+        self.solver = PressureSolver(case.ppe.tolerance, case.ppe.max_iterations,
+                                     multigrid=case.ppe.multigrid.value,
+                                     refresh_interval=case.ppe.coarse_refresh)
         self.timers = Timers()
         self.ppe_iterations: list[int] = []
         n = P.n

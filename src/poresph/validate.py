@@ -242,8 +242,9 @@ def surface_mae(case, out_dir) -> tuple[dict, list]:
     surfaces = read_surface(out_dir / SURFACE_CSV)
     d = case.domain.water_depth
     per, allerr, profiles = {}, [], []
-    # with Courant stepping an output lands on the step nearest its time: within dt/2
-    tol = max(TIME_MATCH, 0.5 * case.time.dt + 1e-9)
+    # with Courant stepping an output lands on the first step that ends past t - dt/2 of
+    # the step before, so within one (largest) dt of t
+    tol = max(TIME_MATCH, case.time.dt + 1e-9)
     for t, meas in data.items():
         match = sorted((s for s in surfaces if abs(s[0] - t) <= tol), key=lambda s: abs(s[0] - t))
         if not match:

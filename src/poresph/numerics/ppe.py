@@ -13,9 +13,9 @@ sign is flipped so that the matrix is positive definite (an M-matrix); the syste
 with S_i the chosen source term. An optional per-particle factor c_i multiplies the
 operator (pair weight (c_i + c_j)/2), used by porous formulations; c = 1 in water.
 
-The system is solved by conjugate gradients preconditioned with a classical (Ruge-Stueben)
-algebraic multigrid V-cycle (pyamg), warm-started from the last pressure. The multigrid
-hierarchy is kept and reused as preconditioner while the iteration count stays close to
+The system is solved by conjugate gradients preconditioned with an algebraic multigrid
+V-cycle (pyamg smoothed aggregation, or classical Ruge-Stueben: ppe.multigrid),
+warm-started from the last pressure. The multigrid hierarchy is kept and reused as preconditioner while the iteration count stays close to
 what a fresh hierarchy gives; it is rebuilt when it degrades.
 """
 
@@ -407,10 +407,12 @@ def _pcg(a_ptr, a_idx, a_dat, ca, pp, rr, vec_off, coarse_inv, xs, bs, rs, rhs, 
         rr2 = _axpy_norm(alpha, d, q, x, r)
         its += 1
         res = math.sqrt(rr2) / bnorm
-        if res <= tol:
+        if res <= tol or res > 1e3:  # converged, or diverging: let the caller rebuild
             break
         _vcycle(a_ptr, a_idx, a_dat, ca, pp, rr, vec_off, coarse_inv, xs, bs, rs, r, z)
         rz_new = _dot(r, z)
+        if rz_new <= 0.0:  # the (stale) preconditioner is not positive definite here
+            break
         beta = rz_new / rz
         for i in range(d.shape[0]):
             d[i] = z[i] + beta * d[i]
@@ -428,28 +430,31 @@ def _add_to_diagonal(indptr, indices, data, rows, extra):
                 break
 
 
-def build_hierarchy(mat):
-    """The multigrid levels (pyamg MultilevelSolver). Classical (Ruge-Stueben) coarsening:
-    the SPH Laplacian is an M-matrix, and on it the iteration count stays at 4-5 from 2e4
-    to 3.2e5 unknowns where smoothed aggregation went from 6 to 10-11
-    (docs/performance.md)."""
+def build_classical_hierarchy(mat):
+    """Classical (Ruge-Stueben) coarsening, pyamg MultilevelSolver. On the SPH Laplacian
+    (an M-matrix) the iteration count stays at 4-5 from 2e4 to 3.2e5 unknowns where
+    smoothed aggregation went from 6 to 10-11; but on the porous dam break its
+    near-singular coarse level gave a pressure of 1e18 (docs/performance.md)."""
     return pyamg.ruge_stuben_solver(mat, max_coarse=300)
 
 
 def build_sa_hierarchy(mat):
-    """The smoothed-aggregation hierarchy used before (for comparisons)."""
+    """Smoothed aggregation, pyamg MultilevelSolver: the default (ppe.multigrid)."""
     return pyamg.smoothed_aggregation_solver(
         mat, symmetry="symmetric", max_coarse=300, strength=("symmetric", {"theta": 0.1}),
         smooth=("jacobi", {"omega": 4.0 / 3.0}))
 
 
+HIERARCHIES = {"smoothed_aggregation": build_sa_hierarchy, "classical": build_classical_hierarchy}
+
+
 class MultigridPreconditioner:
     """A symmetric V-cycle (Gauss-Seidel forward before, backward after) over a pyamg
-    classical-AMG hierarchy, applied by one compiled call (_vcycle); the levels are kept
-    as flattened CSR arrays."""
+    hierarchy (smoothed aggregation or classical), applied by one compiled call
+    (_vcycle); the levels are kept as flattened CSR arrays."""
 
-    def __init__(self, mat):
-        ml = build_hierarchy(mat)
+    def __init__(self, mat, multigrid: str = "smoothed_aggregation"):
+        ml = HIERARCHIES[multigrid](mat)
         self._P = [lvl.P.tocsr() for lvl in ml.levels[:-1]]
         self._R = [P.T.tocsr() for P in self._P]
         self.pp = _flatten(self._P)
@@ -498,26 +503,29 @@ class MultigridPreconditioner:
 class PressureSolver:
     """Preconditioned conjugate gradients with a reused algebraic-multigrid V-cycle.
 
-    The hierarchy (pyamg classical AMG) is built from one step's matrix and kept
+    The hierarchy (pyamg, ``multigrid``) is built from one step's matrix and kept
     as preconditioner for the following steps, whose matrices differ little (particles
     move a fraction of dr per step): it is rebuilt when the unknowns change in number,
     when CG needs clearly more iterations than just after a rebuild, or every
     ``max_reuse`` solves. Warm start from the last pressure.
 
-    Between rebuilds the smoother works on each step's own matrix while the coarse
-    operators stay those of the rebuild; ``refresh_interval`` > 0 recomputes them by
-    Galerkin products every that many solves instead. Measured (docs/performance.md):
-    the refresh costs ~30 ms a step at 20k unknowns and does not lower the iteration
-    count, so it is off by default.
+    Between rebuilds the coarse operators are recomputed by Galerkin products every
+    ``refresh_interval`` solves (ppe.coarse_refresh; 0 = never: the smoother works on each
+    step's matrix, the coarse levels stay those of the rebuild). Measured
+    (docs/performance.md): the refresh costs ~30 ms a step at 20k unknowns and does not
+    lower the iteration count, but without it the porous dam break's free surface moved
+    by up to 2 cm at tolerance 1e-5, so it stays on by default.
     """
 
     def __init__(self, tolerance: float, max_iterations: int, rebuild_factor: float = 2.0,
-                 max_reuse: int = 50, refresh_interval: int = 0):
+                 max_reuse: int = 50, refresh_interval: int = 1,
+                 multigrid: str = "smoothed_aggregation"):
         self.tolerance = float(tolerance)
         self.max_iterations = int(max_iterations)
         self.rebuild_factor = float(rebuild_factor)
         self.max_reuse = int(max_reuse)
         self.refresh_interval = int(refresh_interval)
+        self.multigrid = multigrid
         self._pre = None
         self._n = -1
         self._uses = 0
@@ -526,7 +534,7 @@ class PressureSolver:
         self.rebuilds = 0
 
     def _build(self, mat):
-        self._pre = MultigridPreconditioner(mat)
+        self._pre = MultigridPreconditioner(mat, self.multigrid)
         self._n = mat.shape[0]
         self._uses = 0
         self.rebuilds += 1
@@ -548,7 +556,9 @@ class PressureSolver:
         if not rebuilt and res > self.tolerance:
             self._build(mat)
             rebuilt = True
-            p, its2, res = self._cg(mat, rhs, p, self.max_iterations)
+            # go on from where the stale attempt got to, unless it went astray
+            start = p if res < 1.0 else x0
+            p, its2, res = self._cg(mat, rhs, start, self.max_iterations)
             its += its2
         if rebuilt:
             self._fresh_iterations = its
