@@ -76,3 +76,28 @@ def test_laplacian_and_ppe_converge_with_resolution(kernel, ratio):
     # at fixed h/dr the error tends to the lattice bias of the kernel (about 1 %)
     assert lap_err[2] < 0.03
     assert sol_err[2] < 0.03
+
+
+@pytest.mark.parametrize("multigrid", ["smoothed_aggregation", "classical"])
+@pytest.mark.parametrize("refresh", [0, 1])
+def test_reused_hierarchy_solves_later_matrices(multigrid, refresh):
+    """Both AMG kinds, with or without the Galerkin refresh, solve a sequence of matrices
+    from a hierarchy built on the first one (particles moved a little) to the tolerance,
+    and give the pressure of a direct solve."""
+    import scipy.sparse.linalg as spla
+    solver = PressureSolver(1e-8, 200, multigrid=multigrid, refresh_interval=refresh)
+    rng = np.random.default_rng(3)
+    pb = _problem(20, 1.5, Kernel.WENDLAND_C2.code)
+    out = pb["outside"]
+    x0 = np.zeros(pb["n"])
+    for step in range(4):
+        pb["x"] = pb["x"] + 0.02 * pb["dr"] * rng.standard_normal(pb["n"]) * ~out
+        pb["y"] = pb["y"] + 0.02 * pb["dr"] * rng.standard_normal(pb["n"]) * ~out
+        mat = _assemble(pb, out, np.zeros(pb["n"]))
+        rhs = np.where(out, 0.0, rng.standard_normal(pb["n"]))
+        p, stats = solver.solve(mat, rhs, x0)
+        assert stats.converged and stats.iterations < 30
+        exact = spla.spsolve(mat.tocsc(), rhs)
+        assert np.abs(p - exact).max() < 1e-5 * np.abs(exact).max()
+        x0 = p
+    assert solver.rebuilds == 1  # the first hierarchy served all four solves
