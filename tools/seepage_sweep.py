@@ -30,9 +30,8 @@ def main() -> None:
     args = ap.parse_args()
     out = Path(args.out)
     rows = []
+    g = load_case(args.case, args.set).fluid.gravity
     for i in args.gradients:
-        base = load_case(args.case, args.set)
-        g = base.fluid.gravity
         case = load_case(args.case, args.set + [f"fluid.body_force=[{g * i!r}, 0.0]",
                                                 "output.plots=false"])
         tic = time.perf_counter()

@@ -43,7 +43,7 @@ from . import __version__
 from . import checkpoint as ckpt
 from .case import Case, CaseError, TimeStepping, WaveKind, load_case_text
 from .output.vtu import FRAME_DIR, PVD_NAME, pvd_text
-from .output.writers import GAUGES_CSV, CsvSeries, Observer
+from .output.writers import FLUX_CSV, GAUGES_CSV, CsvSeries, Observer
 from .setup.tank import build_particles
 from .solver import PHASES, Simulation, SimulationStopped
 from .state import Kind
@@ -871,18 +871,8 @@ def _run(case: Case, out_dir: Path, log, stream, live: bool, snap=None,
             log.info("plot: %s", p.relative_to(out_dir))
         except Exception as exc:
             log.warning("plot failed: %s: %s", type(exc).__name__, exc)
-    if case.output.plots and "seepage" in metrics:
-        try:
-            from .output import plots
-            from .output.writers import FLUX_CSV
-            from .validate import read_csv
-            p = plots.plot_seepage(read_csv(out_dir / FLUX_CSV), metrics["seepage"], case.name,
-                                   out_dir)
-            log.info("plot: %s", p.relative_to(out_dir))
-        except Exception as exc:
-            log.warning("plot failed: %s: %s", type(exc).__name__, exc)
     if case.output.plots and observer.calls and not isinstance(error, KeyboardInterrupt):
-        _plots(log, case, out_dir, series)
+        _plots(log, case, out_dir, series, metrics.get("seepage"))
     _timing_table(log, sim, wall_total)
     if error is not None:
         raise error
@@ -935,11 +925,14 @@ def _fmt(v) -> str:
     return "n/a" if v is None or not math.isfinite(v) else f"{v:.4g}"
 
 
-def _plots(log, case: Case, out_dir: Path, series) -> None:
+def _plots(log, case: Case, out_dir: Path, series, seepage=None) -> None:
     try:
         from .output import plots
         from .validate import read_csv
         made = []
+        if seepage is not None:
+            made.append(plots.plot_seepage(read_csv(out_dir / FLUX_CSV), seepage, case.name,
+                                           out_dir))
         if series is not None:
             made += plots.solitary_plots(series, case.name, out_dir)
             if case.porous.zones and case.output.frames:

@@ -273,7 +273,7 @@ def seepage_metrics(case, out_dir) -> dict:
     the volume-averaged (alpha, beta) of the material under the window, whichever porous
     model ran, so that the paper's (17) is judged against the same law.
     """
-    from .geometry.zones import signed_distance
+    from .geometry.zones import signed_distance_point
     from .numerics.porous_field import zone_materials
     from .output.writers import FLUX_CSV
     from .physics.porous import darcy_forchheimer_flux
@@ -293,12 +293,9 @@ def seepage_metrics(case, out_dir) -> dict:
            "body_force_gradient": body, "hydraulic_gradient": gradient,
            "rows_averaged": int(sel.sum()), "averaged_from_s": float(t0)}
     x0, x1 = case.output.flux_window
-    cx = np.array([0.5 * (x0 + x1)])
-    cy = np.array([0.5 * case.domain.water_depth])
-    dist = np.zeros(1)
+    cx, cy = 0.5 * (x0 + x1), 0.5 * case.domain.water_depth
     for mat in zone_materials(case, consistent=True):
-        signed_distance(cx, cy, 1, mat.polygon, dist)
-        if dist[0] > 0:
+        if signed_distance_point(cx, cy, mat.polygon) > 0:
             theory = darcy_forchheimer_flux(mat.alpha, mat.beta, mat.porosity, gradient, g)
             out["darcy_forchheimer_m_s"] = theory
             out["darcy_only_m_s"] = darcy_forchheimer_flux(mat.alpha, 0.0, mat.porosity,

@@ -327,54 +327,51 @@ def _flatten(mats):
 
 
 @njit(cache=True)
-def _part(ptr, idx, dat, ptr_off, nnz_off, k):
-    """Matrix k of a flattened set (views, no copies)."""
-    p0, p1 = ptr_off[k], ptr_off[k + 1]
+def _part(flat, k):
+    """Matrix k of a flattened set (_flatten): (indptr, indices, data) views, no copies."""
+    ptr, idx, dat, ptr_off, nnz_off = flat
     n0, n1 = nnz_off[k], nnz_off[k + 1]
-    return ptr[p0:p1], idx[n0:n1], dat[n0:n1]
+    return ptr[ptr_off[k]:ptr_off[k + 1]], idx[n0:n1], dat[n0:n1]
 
 
 @njit(cache=True)
-def _vcycle(fa_ptr, fa_idx, fa_dat, ca, pp, rr, vec_off, coarse_inv, xs, bs, rs, b, out):
+def _level_matrix(fine, ca, k):
+    """The operator of level k: the fine matrix, or coarse matrix k - 1 of ``ca``."""
+    return fine if k == 0 else _part(ca, k - 1)
+
+
+@njit(cache=True)
+def _vcycle(fine, ca, pp, rr, vec_off, coarse_inv, xs, bs, rs, b, out):
     """One symmetric V-cycle z = M^-1 b: forward Gauss-Seidel, restrict, ..., the coarsest
-    level by its dense inverse, ..., prolong, backward Gauss-Seidel. ``ca``: the coarse
-    matrices (levels 1..), ``pp``/``rr``: prolongators/restrictors (flattened, _flatten);
-    xs, bs, rs: level vectors concatenated at vec_off."""
-    n_levels = vec_off.shape[0] - 1
-    top = n_levels - 1
+    level by its dense inverse, ..., prolong, backward Gauss-Seidel. ``fine``: the fine
+    matrix (indptr, indices, data); ``ca``: the coarse matrices (levels 1..), ``pp``/``rr``:
+    prolongators/restrictors, flattened (_flatten); xs, bs, rs: level vectors
+    concatenated at vec_off (level k is [vec_off[k], vec_off[k+1]))."""
+    top = vec_off.shape[0] - 2
     bs[vec_off[0]:vec_off[1]] = b
     for k in range(top):
-        x = xs[vec_off[k]:vec_off[k + 1]]
-        bk = bs[vec_off[k]:vec_off[k + 1]]
-        r = rs[vec_off[k]:vec_off[k + 1]]
-        if k == 0:
-            a_ptr, a_idx, a_dat = fa_ptr, fa_idx, fa_dat
-        else:
-            a_ptr, a_idx, a_dat = _part(ca[0], ca[1], ca[2], ca[3], ca[4], k - 1)
-        x[:] = 0.0
-        _gauss_seidel(a_ptr, a_idx, a_dat, x, bk, True)
-        _residual(a_ptr, a_idx, a_dat, x, bk, r)
-        r_ptr, r_idx, r_dat = _part(rr[0], rr[1], rr[2], rr[3], rr[4], k)
-        _spmv(r_ptr, r_idx, r_dat, r, bs[vec_off[k + 1]:vec_off[k + 2]])
+        lo, hi, nxt = vec_off[k], vec_off[k + 1], vec_off[k + 2]
+        a_ptr, a_idx, a_dat = _level_matrix(fine, ca, k)
+        xs[lo:hi] = 0.0
+        _gauss_seidel(a_ptr, a_idx, a_dat, xs[lo:hi], bs[lo:hi], True)
+        _residual(a_ptr, a_idx, a_dat, xs[lo:hi], bs[lo:hi], rs[lo:hi])
+        r_ptr, r_idx, r_dat = _part(rr, k)
+        _spmv(r_ptr, r_idx, r_dat, rs[lo:hi], bs[hi:nxt])
     _dense_matvec(coarse_inv, bs[vec_off[top]:vec_off[top + 1]], xs[vec_off[top]:vec_off[top + 1]])
     for k in range(top - 1, -1, -1):
-        x = xs[vec_off[k]:vec_off[k + 1]]
-        bk = bs[vec_off[k]:vec_off[k + 1]]
-        r = rs[vec_off[k]:vec_off[k + 1]]
-        if k == 0:
-            a_ptr, a_idx, a_dat = fa_ptr, fa_idx, fa_dat
-        else:
-            a_ptr, a_idx, a_dat = _part(ca[0], ca[1], ca[2], ca[3], ca[4], k - 1)
-        p_ptr, p_idx, p_dat = _part(pp[0], pp[1], pp[2], pp[3], pp[4], k)
-        _spmv(p_ptr, p_idx, p_dat, xs[vec_off[k + 1]:vec_off[k + 2]], r)
-        for i in range(x.shape[0]):
-            x[i] += r[i]
-        _gauss_seidel(a_ptr, a_idx, a_dat, x, bk, False)
+        lo, hi, nxt = vec_off[k], vec_off[k + 1], vec_off[k + 2]
+        a_ptr, a_idx, a_dat = _level_matrix(fine, ca, k)
+        p_ptr, p_idx, p_dat = _part(pp, k)
+        _spmv(p_ptr, p_idx, p_dat, xs[hi:nxt], rs[lo:hi])
+        for i in range(lo, hi):
+            xs[i] += rs[i]
+        _gauss_seidel(a_ptr, a_idx, a_dat, xs[lo:hi], bs[lo:hi], False)
     out[:] = xs[vec_off[0]:vec_off[1]]
 
 
 @njit(cache=True)
 def _dot(a, b):
+    """a . b in a fixed order (np.dot goes to BLAS, whose sum order depends on threads)."""
     s = 0.0
     for i in range(a.shape[0]):
         s += a[i] * b[i]
@@ -382,10 +379,11 @@ def _dot(a, b):
 
 
 @njit(cache=True)
-def _pcg(a_ptr, a_idx, a_dat, ca, pp, rr, vec_off, coarse_inv, xs, bs, rs, rhs, x, tol,
-         max_iterations, r, z, d, q):
+def _pcg(fine, ca, pp, rr, vec_off, coarse_inv, xs, bs, rs, rhs, x, tol, max_iterations,
+         r, z, d, q):
     """Conjugate gradients on A x = rhs preconditioned by _vcycle, from the x given;
     stops at |r| <= tol |rhs|. Returns (iterations, relative residual)."""
+    a_ptr, a_idx, a_dat = fine
     bnorm = math.sqrt(_dot(rhs, rhs))
     if bnorm == 0.0:
         x[:] = 0.0
@@ -394,7 +392,7 @@ def _pcg(a_ptr, a_idx, a_dat, ca, pp, rr, vec_off, coarse_inv, xs, bs, rs, rhs, 
     res = math.sqrt(_dot(r, r)) / bnorm
     if res <= tol:
         return 0, res
-    _vcycle(a_ptr, a_idx, a_dat, ca, pp, rr, vec_off, coarse_inv, xs, bs, rs, r, z)
+    _vcycle(fine, ca, pp, rr, vec_off, coarse_inv, xs, bs, rs, r, z)
     d[:] = z
     rz = _dot(r, z)
     its = 0
@@ -409,7 +407,7 @@ def _pcg(a_ptr, a_idx, a_dat, ca, pp, rr, vec_off, coarse_inv, xs, bs, rs, rhs, 
         res = math.sqrt(rr2) / bnorm
         if res <= tol or res > 1e3:  # converged, or diverging: let the caller rebuild
             break
-        _vcycle(a_ptr, a_idx, a_dat, ca, pp, rr, vec_off, coarse_inv, xs, bs, rs, r, z)
+        _vcycle(fine, ca, pp, rr, vec_off, coarse_inv, xs, bs, rs, r, z)
         rz_new = _dot(r, z)
         if rz_new <= 0.0:  # the (stale) preconditioner is not positive definite here
             break
@@ -490,13 +488,9 @@ class MultigridPreconditioner:
             mats.append((R @ mats[-1] @ P).tocsr())
         self._set_levels(mats)
 
-    def apply(self, r: np.ndarray, out: np.ndarray) -> None:
-        _vcycle(*self.fine, self.ca, self.pp, self.rr, self.vec_off, self.coarse_inv,
-                self.xs, self.bs, self.rs, r, out)
-
     def pcg(self, rhs, x, tol, max_iterations, work) -> tuple[int, float]:
         """CG with this V-cycle on the fine matrix, x updated in place (_pcg)."""
-        return _pcg(*self.fine, self.ca, self.pp, self.rr, self.vec_off, self.coarse_inv,
+        return _pcg(self.fine, self.ca, self.pp, self.rr, self.vec_off, self.coarse_inv,
                     self.xs, self.bs, self.rs, rhs, x, tol, max_iterations, *work)
 
 

@@ -85,8 +85,9 @@ def window_flux(x, y, u, p, surface, n_fluid, x0, x1) -> tuple[float, float, int
         return math.nan, math.nan, 0
     q = float(u[:n_fluid][inside].mean())
     fit = inside & ~surface[:n_fluid]
-    if fit.sum() < 3:
+    n_fit = int(fit.sum())
+    if n_fit < 3:
         return q, math.nan, count
-    a = np.column_stack([np.ones(int(fit.sum())), xf[fit], yf[fit]])
+    a = np.column_stack([np.ones(n_fit), xf[fit], yf[fit]])
     coef, *_ = np.linalg.lstsq(a, p[:n_fluid][fit], rcond=None)
     return q, float(coef[1]), count
