@@ -289,3 +289,28 @@ def test_plots(tmp_path):
     assert all(p.parent == tmp_path / "plots" and p.stat().st_size > 1000 for p in made)
     g = plots.gauge_plot({"t": np.arange(3.0), "gauge_1.5": np.zeros(3)}, case.name, tmp_path)
     assert g.is_file()
+
+
+def test_land_on_splits_the_remaining_time_evenly():
+    from poresph.numerics.integrate import land_on
+    assert land_on(0.004, 0.003) == 0.003  # the rest is shorter than a step
+    dt = land_on(0.0021, 0.05)  # 24 steps of 2.083 ms, none longer than asked
+    assert dt <= 0.0021 and 0.05 / dt == pytest.approx(24)
+    assert land_on(0.001, 0.05) == pytest.approx(0.001)  # exact multiples stay as they are
+    assert land_on(0.01, 0.0101) >= 0.005  # shortened at most to half
+
+
+def test_courant_stepping_lands_on_the_output_times():
+    """With Courant steps the observers are called at the output times themselves, so
+    frames, gauges and comparison profiles are at the requested t (not the nearest step)."""
+    from poresph.setup.tank import build_particles
+    from poresph.solver import Simulation
+    case = load_case_text(TINY.replace("end = 0.02", "end = 0.05\nstepping = \"courant\"\n"
+                                       "courant = 0.1\ndt = 0.0035")
+                          .replace("interval = 0.01", "interval = 0.015\ncomparison_times = [0.04]"))
+    sim = Simulation(case, build_particles(case))
+    seen = []
+    sim.run([lambda s: seen.append(s.t)])
+    assert seen == pytest.approx([0.0, 0.015, 0.03, 0.04, 0.045, 0.05], abs=1e-12)
+    # ceil(0.015 / 0.0035) = 5 steps to 0.015, 5 to 0.03, 3 to 0.04, 2 to 0.045, 2 to 0.05
+    assert sim.step_count == 5 + 5 + 3 + 2 + 2

@@ -239,11 +239,11 @@ def test_hard_interrupt_mid_step_keeps_the_last_good_state(tmp_path, monkeypatch
     runner.run_case(case, ref, quiet=True)
 
     class Broken(runner.Simulation):
-        def step(self):
+        def step(self, until=None):
             if self.step_count == 23:
                 self.P.x[:] = np.nan  # half-way through
                 raise KeyboardInterrupt
-            super().step()
+            super().step(until)
 
     out = tmp_path / "out"
     monkeypatch.setattr(runner, "Simulation", Broken)

@@ -573,9 +573,9 @@ class _Checkpoints:
         return snap
 
     def hook(self, step):
-        def step_with_checkpoints():
+        def step_with_checkpoints(*args, **kwargs):
             self.before_step()
-            step()
+            step(*args, **kwargs)
         self.hooked = True
         return step_with_checkpoints
 

@@ -16,6 +16,7 @@ import numpy as np
 from .case import (Case, FreeSurfaceRule, PPESource, SurfaceCondition, TimeStepping,
                    WallPressure)
 from .numerics import integrate
+from .numerics.integrate import land_on
 from .numerics.freesurface import density_surface, divergence_surface
 from .numerics.neighbours import NeighbourList
 from .numerics.porous_field import (PorousField, match_interface_pressure,
@@ -126,7 +127,13 @@ class Simulation:
             self.porous.update(P.x, P.y, P.porosity)
 
     # -- time step -------------------------------------------------------------
-    def choose_dt(self) -> float:
+    def choose_dt(self, until: float | None = None) -> float:
+        """dt of the next step; with courant stepping it also lands on ``until``.
+
+        The remaining time to the next output time is split into equal steps no longer
+        than the Courant step, so frames, gauges and comparison profiles are written at
+        the requested times instead of the nearest step.
+        """
         ts = self.case.time
         if ts.stepping is TimeStepping.FIXED:
             return ts.dt
@@ -136,12 +143,15 @@ class Simulation:
         nu = self.case.fluid.viscosity / self.rho0
         if nu > 0:
             dt = min(dt, 0.125 * self.h * self.h / nu)  # viscous bound
+        if until is not None and until - self.t > 1e-12:
+            dt = land_on(dt, until - self.t)
         return dt
 
-    def step(self) -> None:
+    def step(self, until: float | None = None) -> None:
+        """One projection step (method.md 3); ``until``: the next output time."""
         P, h, k = self.P, self.h, self.kernel
         nf, nr = P.n_fluid, P.n_rows
-        dt = self.choose_dt()
+        dt = self.choose_dt(until)
         if not dt > 1e-9 * self.case.time.dt:
             raise SimulationStopped(
                 f"time step collapsed to {dt:.3e} s (fastest particle too fast); "
@@ -329,7 +339,7 @@ class Simulation:
                 obs(self)
             k += 1
         while self.t < end - 1e-9:
-            self.step()
+            self.step(targets[k] if k < len(targets) else None)
             if progress is not None:
                 progress(self)
             if k < len(targets) and self.t >= targets[k] - 0.5 * self.dt:

@@ -7,6 +7,18 @@ import math
 from numba import njit, prange
 
 
+def land_on(dt: float, remaining: float) -> float:
+    """The step that splits ``remaining`` into ceil(remaining / dt) equal steps of at most dt.
+
+    Used with Courant stepping so a run arrives at its output times exactly; the step is
+    shortened at most once per output interval and never below half of dt unless
+    ``remaining`` itself is shorter.
+    """
+    if remaining <= dt:
+        return remaining
+    return remaining / math.ceil(remaining / dt - 1e-9)
+
+
 @njit(cache=True)
 def predictor(x, y, u, v, ax, ay, dt, n_fluid, us, vs, xs, ys):
     """(6)-(8): u* = u_t + a dt and r* = r_t + u* dt for the fluid; a = g + nu lap u (+ ...)."""
