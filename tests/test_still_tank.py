@@ -63,3 +63,29 @@ def test_still_tank_stays_at_rest(still_run):
     deep = x0.y[:nf] < case.domain.water_depth - 0.05
     assert np.median(drift) < 0.1 * case.domain.particle_spacing  # settling of the lattice
     assert drift[deep].max() < 0.5 * case.domain.particle_spacing
+
+
+@pytest.mark.parametrize("gap", [0.01, 0.02])
+def test_walls_stay_wet_when_the_water_beside_them_loosens(gap):
+    """A wall 0.2 m under water is not a free surface: with the fluid lifted off the floor
+    and moved off the side walls by ``gap`` dr (the water-side fill of the floor's
+    support drops to 0.96-0.98 at 0.01 dr and 0.92-0.96 at 0.02 dr, measured), no
+    submerged wall particle is dry (a p = 0 row) with sph.wall_dry_threshold = 0.9. With
+    the default, beta = 0.98, both gaps flag floor walls dry, as happened in
+    solitary_porous at the corners (docs/validation.md)."""
+    dry = {}
+    for threshold in (0.9, 0.98):
+        case = load_case_text(STILL.replace("[time]",
+                                            f"[sph]\nwall_dry_threshold = {threshold}\n[time]"))
+        P = build_particles(case)
+        dr, nf = case.domain.particle_spacing, P.n_fluid
+        L, d = case.domain.length, case.domain.water_depth
+        P.y[:nf] += gap * dr
+        P.x[:nf] = 0.5 * L + (P.x[:nf] - 0.5 * L) * (1 - 2 * gap * dr / L)
+        sim = Simulation(case, P)
+        sim.step()
+        fixed = np.arange(nf, P.n_rows)
+        submerged = fixed[P.y[fixed] < d - 3 * dr]
+        dry[threshold] = int(P.surface[submerged].sum())
+    assert dry[0.9] == 0
+    assert dry[0.98] > 0  # the default (beta) flags them: what the 0.9 is for

@@ -116,6 +116,7 @@ class SPH(_Section):
     free_surface: FreeSurfaceRule = Field(
         FreeSurfaceRule.DENSITY, description="free-surface test: density (20) or divergence (div r)")
     free_surface_threshold: float = Field(0.98, gt=0, lt=1, description="beta: free surface where rho* < beta rho0 (density) or div r < beta (div r of a full lattice) (divergence) [-]")
+    wall_dry_threshold: float = Field(0.98, gt=0, lt=1, description="fixed (wall and dummy) particles are dry (p = 0) where the water fills less than this fraction of the water-accessible part of their support (density rule). The default is beta's 0.98, with which submerged corner and floor walls are flagged dry when the water beside them loosens by 0.01 dr; 0.9 avoids that (solitary_porous; docs/validation.md) [-]")
     wall_pressure: WallPressure = Field(
         WallPressure.NEUMANN,
         description="wall/dummy pressure: neumann (all fixed particles solved with dp/dn rows) or mirror (the paper: dummies copy their wall particle)")

@@ -199,7 +199,8 @@ class Simulation:
                                self.full_divergence, sph.free_surface_threshold, P.surface)
         else:
             density_surface(self.rho_star, self.rho_fixed, self.rho_ref,
-                            sph.free_surface_threshold, nr, P.surface)
+                            sph.free_surface_threshold, sph.wall_dry_threshold, nf, nr,
+                            P.surface)
         if self.all_fixed:  # dummies are dry where their wall particle is
             P.surface[nr:] = P.surface[P.wall_of_dummy]
 

@@ -20,12 +20,17 @@ from ..physics.kernels import kernel_gradient_factor
 
 
 @njit(cache=True)
-def density_surface(rho_star, rho_fixed, rho_ref, beta, n_rows, surface):
+def density_surface(rho_star, rho_fixed, rho_ref, beta, beta_fixed, n_fluid, n_rows,
+                    surface):
     """method.md (20), applied to the water-accessible part of the support; ``rho_ref``
-    per particle (rho0 but in porous zones with pore-velocity advection)."""
+    per particle (rho0 but in porous zones with pore-velocity advection). Fluid particles
+    use beta, fixed ones (rows n_fluid ..) beta_fixed (sph.wall_dry_threshold): with
+    beta = 0.98 a wall 0.4 m under water was flagged dry, p = 0, whenever the water beside
+    it loosened by 2 % (measured in solitary_porous)."""
     for i in range(n_rows):
         b = rho_fixed[i]
-        surface[i] = rho_star[i] - b < beta * (rho_ref[i] - b)
+        thr = beta if i < n_fluid else beta_fixed
+        surface[i] = rho_star[i] - b < thr * (rho_ref[i] - b)
 
 
 @njit(cache=True, parallel=True)
