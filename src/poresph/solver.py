@@ -267,8 +267,9 @@ class Simulation:
             rows = np.flatnonzero(P.surface[:nf])
             if rows.size:
                 # their source is the divergence of u*: no suction from the cut-off kernel
-                fluid.velocity_divergence(self.xs, self.ys, self.us, self.vs, P.mass,
-                                          self.rho_star, nf, nf, ptr, idx, h, k, self.div)
+                fluid.velocity_divergence_rows(self.xs, self.ys, self.us, self.vs, P.mass,
+                                               self.rho_star, rows, nf, ptr, idx, h, k,
+                                               self.div)
                 self.rhs[rows] = -self.div[rows] / dt
                 if self.ref_table is None:
                     ref, diag = self.rho0, self.lattice_diag

@@ -150,8 +150,9 @@ def add_ghost_surface(mat, rows, rho_star, rho0, lattice_diag):
     max(D_lattice (2 rho0/(rho*_i + rho0))^2 - D_i, 0) to their diagonal. The matrix
     stays symmetric positive definite."""
     full = lattice_diag * (2.0 * rho0 / (rho_star[rows] + rho0)) ** 2  # arrays or scalars
-    extra = np.maximum(full - mat.diagonal()[rows], 0.0)
-    _add_to_diagonal(mat.indptr, mat.indices, mat.data, rows.astype(np.int64), extra)
+    full = np.broadcast_to(np.asarray(full, np.float64), rows.shape)
+    _raise_diagonal(mat.indptr, mat.indices, mat.data, rows.astype(np.int64, copy=False),
+                    np.ascontiguousarray(full))
     return mat
 
 
@@ -242,39 +243,66 @@ class SolveStats:
 # The Krylov and V-cycle kernels below run serially on purpose: each is a fraction of a
 # millisecond of memory-bound work, called ~100 times per step, and a parallel region's
 # start/join costs more than that (and up to a scheduler quantum when the cores are busy).
+@njit(cache=True, inline="always")
+def _row_dot(indptr, indices, data, x, i):
+    """(row i of A) . x and A_ii. Four partial sums: one running sum waits on the
+    latency of each add (measured 1.8-2.1 ns per entry); four in turn do not. The order
+    is fixed, so results repeat bit for bit."""
+    s0 = 0.0
+    s1 = 0.0
+    s2 = 0.0
+    s3 = 0.0
+    diag = 0.0
+    k = indptr[i]
+    end = indptr[i + 1]
+    while k + 3 < end:
+        j0 = indices[k]
+        j1 = indices[k + 1]
+        j2 = indices[k + 2]
+        j3 = indices[k + 3]
+        s0 += data[k] * x[j0]
+        s1 += data[k + 1] * x[j1]
+        s2 += data[k + 2] * x[j2]
+        s3 += data[k + 3] * x[j3]
+        if j0 == i:
+            diag = data[k]
+        elif j1 == i:
+            diag = data[k + 1]
+        elif j2 == i:
+            diag = data[k + 2]
+        elif j3 == i:
+            diag = data[k + 3]
+        k += 4
+    while k < end:
+        j0 = indices[k]
+        s0 += data[k] * x[j0]
+        if j0 == i:
+            diag = data[k]
+        k += 1
+    return (s0 + s1) + (s2 + s3), diag
+
+
 @njit(cache=True)
 def _spmv(indptr, indices, data, x, out):
     for i in range(indptr.shape[0] - 1):
-        s = 0.0
-        for k in range(indptr[i], indptr[i + 1]):
-            s += data[k] * x[indices[k]]
-        out[i] = s
+        out[i] = _row_dot(indptr, indices, data, x, i)[0]
 
 
 @njit(cache=True)
 def _residual(indptr, indices, data, x, b, out):
     for i in range(indptr.shape[0] - 1):
-        s = b[i]
-        for k in range(indptr[i], indptr[i + 1]):
-            s -= data[k] * x[indices[k]]
-        out[i] = s
+        out[i] = b[i] - _row_dot(indptr, indices, data, x, i)[0]
 
 
 @njit(cache=True)
 def _gauss_seidel(indptr, indices, data, x, b, forward):
+    """One sweep, in the residual form x_i += (b_i - (A x)_i) / A_ii (the same update)."""
     n = indptr.shape[0] - 1
     for step in range(n):
         i = step if forward else n - 1 - step
-        s = b[i]
-        diag = 0.0
-        for k in range(indptr[i], indptr[i + 1]):
-            j = indices[k]
-            if j == i:
-                diag += data[k]
-            else:
-                s -= data[k] * x[j]
+        ax, diag = _row_dot(indptr, indices, data, x, i)
         if diag != 0.0:
-            x[i] = s / diag
+            x[i] += (b[i] - ax) / diag
 
 
 @njit(cache=True)
@@ -371,11 +399,22 @@ def _vcycle(fine, ca, pp, rr, vec_off, coarse_inv, xs, bs, rs, b, out):
 
 @njit(cache=True)
 def _dot(a, b):
-    """a . b in a fixed order (np.dot goes to BLAS, whose sum order depends on threads)."""
-    s = 0.0
-    for i in range(a.shape[0]):
-        s += a[i] * b[i]
-    return s
+    """a . b in a fixed order (np.dot goes to BLAS, whose sum order depends on threads);
+    four partial sums, as in _row_dot."""
+    s0 = 0.0
+    s1 = 0.0
+    s2 = 0.0
+    s3 = 0.0
+    n = a.shape[0]
+    m = n - n % 4
+    for i in range(0, m, 4):
+        s0 += a[i] * b[i]
+        s1 += a[i + 1] * b[i + 1]
+        s2 += a[i + 2] * b[i + 2]
+        s3 += a[i + 3] * b[i + 3]
+    for i in range(m, n):
+        s0 += a[i] * b[i]
+    return (s0 + s1) + (s2 + s3)
 
 
 @njit(cache=True)
@@ -419,12 +458,14 @@ def _pcg(fine, ca, pp, rr, vec_off, coarse_inv, xs, bs, rs, rhs, x, tol, max_ite
 
 
 @njit(cache=True)
-def _add_to_diagonal(indptr, indices, data, rows, extra):
+def _raise_diagonal(indptr, indices, data, rows, full):
+    """data[i, i] = max(data[i, i], full[r]) for i = rows[r] (the ghost-surface rows)."""
     for r in range(rows.shape[0]):
         i = rows[r]
         for k in range(indptr[i], indptr[i + 1]):
             if indices[k] == i:
-                data[k] += extra[r]
+                if full[r] > data[k]:
+                    data[k] = full[r]
                 break
 
 
@@ -475,8 +516,9 @@ class MultigridPreconditioner:
         """Take the new fine matrix only; the coarse operators stay those of an earlier
         step (the V-cycle stays symmetric positive definite, so CG still applies)."""
         A = mat.tocsr()
-        self.fine = (A.indptr.astype(np.int64), A.indices.astype(np.int32),
-                     A.data.astype(np.float64))
+        self.fine = (A.indptr.astype(np.int64, copy=False),
+                     A.indices.astype(np.int32, copy=False),
+                     A.data.astype(np.float64, copy=False))
 
     def refresh(self, mat) -> None:
         """Keep the prolongators, take the new fine matrix and rebuild the coarse ones by

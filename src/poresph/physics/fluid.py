@@ -73,6 +73,20 @@ def viscous_acceleration(x, y, u, v, mass, rho, mu, n_fluid, ptr, idx, h, kernel
         ay[i] = sy
 
 
+@njit(cache=True)
+def _divergence_at(i, x, y, u, v, mass, rho, n_from, ptr, idx, h, kernel):
+    s = 0.0
+    for k in range(ptr[i], ptr[i + 1]):
+        j = idx[k]
+        if j >= n_from:
+            continue
+        dx = x[i] - x[j]
+        dy = y[i] - y[j]
+        f = kernel_gradient_factor(math.sqrt(dx * dx + dy * dy), h, kernel)
+        s += mass[j] * ((u[j] - u[i]) * dx + (v[j] - v[i]) * dy) * f
+    return s / rho[i]
+
+
 @njit(cache=True, parallel=True)
 def velocity_divergence(x, y, u, v, mass, rho, n_rows, n_from, ptr, idx, h, kernel, div):
     """div u_i = (1/rho_i) sum_j m_j (u_j - u_i) . grad_i W_ij (Monaghan 1992).
@@ -80,16 +94,15 @@ def velocity_divergence(x, y, u, v, mass, rho, n_rows, n_from, ptr, idx, h, kern
     Only neighbours j < n_from contribute (n_from = n_fluid: the water alone, the walls'
     no-penetration then being the PPE's Neumann condition, not a source)."""
     for i in prange(n_rows):
-        s = 0.0
-        for k in range(ptr[i], ptr[i + 1]):
-            j = idx[k]
-            if j >= n_from:
-                continue
-            dx = x[i] - x[j]
-            dy = y[i] - y[j]
-            f = kernel_gradient_factor(math.sqrt(dx * dx + dy * dy), h, kernel)
-            s += mass[j] * ((u[j] - u[i]) * dx + (v[j] - v[i]) * dy) * f
-        div[i] = s / rho[i]
+        div[i] = _divergence_at(i, x, y, u, v, mass, rho, n_from, ptr, idx, h, kernel)
+
+
+@njit(cache=True)
+def velocity_divergence_rows(x, y, u, v, mass, rho, rows, n_from, ptr, idx, h, kernel, div):
+    """velocity_divergence at the particles ``rows`` only (div[rows[r]])."""
+    for r in range(rows.shape[0]):
+        i = rows[r]
+        div[i] = _divergence_at(i, x, y, u, v, mass, rho, n_from, ptr, idx, h, kernel)
 
 
 GRADIENT_SYMMETRIC = 0
