@@ -1,6 +1,6 @@
 """The same 2-D dam break run by PoreSPH and by PySPH 1.0b2, in turn, in one invocation.
 
-    .venv/bin/python benchmarks/bench_vs_pysph.py [--tf 0.5] [--no-record]
+    .venv/bin/python benchmarks/bench_vs_pysph.py [--tf 0.5] [--repeat 3] [--no-record]
 
 PySPH is installed into benchmarks/.venv-pysph when missing (about 6 minutes: pysph,
 compyle and cyarray build from source; versions pinned by benchmarks/pysph-constraints.txt).
@@ -8,8 +8,10 @@ PySPH runs its example ``dam_break_2d`` (1 x 2 m water column in a 4 x 4 m tank,
 dx = 0.03 m, about 2300 fluid + 1700 wall particles) with ``--scheme sisph`` and
 ``--scheme iisph``, ``--openmp`` on 2 threads; PoreSPH runs ``cases/dambreak_2d.toml``
 (same geometry and spacing). Each code runs once untimed first so that compiled kernels
-are cached, then timed. Printed: wall time to t = tf, the ratio to PoreSPH, and the
-front position (largest x of the water) at the end.
+are cached, then timed ``--repeat`` times, the codes taking turns (round 1: PoreSPH,
+SISPH, IISPH; round 2: the same ...), so a slow spell of the shared machine hits all of
+them. Printed: the best and the median wall time to t = tf of each code, the ratios to
+PoreSPH's (best to best), and the front position (largest x of the water) at the end.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from __future__ import annotations
 import argparse
 import glob
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -77,27 +80,37 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--tf", type=float, default=0.5)
+    ap.add_argument("--repeat", type=int, default=3, help="timed runs of each code")
     ap.add_argument("--no-record", action="store_true")
     args = ap.parse_args()
     pysph = ensure_pysph()
+    codes = [("PoreSPH", lambda o: run_poresph(args.tf, o)),
+             ("PySPH sisph", lambda o: run_pysph(pysph, "sisph", args.tf, o)),
+             ("PySPH iisph", lambda o: run_pysph(pysph, "iisph", args.tf, o))]
+    walls = {name: [] for name, _ in codes}
     results = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for name, fn in [("PoreSPH", lambda o: run_poresph(args.tf, o)),
-                         ("PySPH sisph", lambda o: run_pysph(pysph, "sisph", args.tf, o)),
-                         ("PySPH iisph", lambda o: run_pysph(pysph, "iisph", args.tf, o))]:
+        for name, fn in codes:
             fn(os.path.join(tmp, name.replace(" ", "_") + "_warm"))  # compile caches
-            results[name] = fn(os.path.join(tmp, name.replace(" ", "_")))
-            print(f"{name}: {results[name][0]:.1f} s, front {results[name][1]:.3f} m",
-                  flush=True)
-    ours = results["PoreSPH"]
-    rows = [[k, v[2], v[0], v[0] / ours[0], v[1], (ours[1] - v[1]) / v[1] * 100.0]
-            for k, v in results.items()]
-    text = table(["code", "fluid particles", "wall s", "wall / PoreSPH", "front x at tf [m]",
-                  "PoreSPH front vs this [%]"], rows)
+        for r in range(args.repeat):
+            for name, fn in codes:
+                results[name] = fn(os.path.join(tmp, f"{name.replace(' ', '_')}_{r}"))
+                walls[name].append(results[name][0])
+                print(f"round {r + 1}: {name}: {results[name][0]:.1f} s, "
+                      f"front {results[name][1]:.3f} m", flush=True)
+    best = {k: min(v) for k, v in walls.items()}
+    ours = best["PoreSPH"]
+    rows = [[k, results[k][2], best[k], statistics.median(walls[k]), best[k] / ours,
+             results[k][1], (results["PoreSPH"][1] - results[k][1]) / results[k][1] * 100.0]
+            for k in walls]
+    text = table(["code", "fluid particles", "best wall s", "median wall s",
+                  "best / PoreSPH best", "front x at tf [m]", "PoreSPH front vs this [%]"],
+                 rows)
     print(text)
     if not args.no_record:
-        record("bench_vs_pysph", f"Dam break to t = {args.tf} s, 2 threads each, timed after "
-               f"one untimed run. `python benchmarks/bench_vs_pysph.py`\n\n" + text)
+        record("bench_vs_pysph", f"Dam break to t = {args.tf} s, 2 threads each, "
+               f"{args.repeat} timed runs each after one untimed run, codes in turn. "
+               f"`python benchmarks/bench_vs_pysph.py --repeat {args.repeat}`\n\n" + text)
 
 
 if __name__ == "__main__":
