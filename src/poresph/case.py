@@ -156,6 +156,8 @@ class PPE(_Section):
     multigrid: Multigrid = Field(
         Multigrid.SMOOTHED_AGGREGATION,
         description="AMG preconditioner: smoothed_aggregation (robust on all shipped cases) or classical (Ruge-Stueben: CG iterations independent of the particle count, faster on large tanks; failed on the porous dam break, docs/performance.md)")
+    hierarchy_reuse: int = Field(
+        50, ge=1, description="CG solves a multigrid hierarchy serves before it is rebuilt (sooner when CG slows down); 20 suits fast flows such as dambreak_2d (10 instead of 14 CG iterations, docs/performance.md) [-]")
     max_iterations: int = Field(200, ge=1, description="iteration cap of the CG solve [-]")
     clamp_negative: bool = Field(
         True, description="set negative pressures to zero after the solve (no tension: stops sub-surface voids)")

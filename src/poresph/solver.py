@@ -78,7 +78,8 @@ class Simulation:
                                         n_rows=self.nu, n_moving=P.n_fluid)
         self.solver = PressureSolver(case.ppe.tolerance, case.ppe.max_iterations,
                                      multigrid=case.ppe.multigrid.value,
-                                     refresh_interval=case.ppe.coarse_refresh)
+                                     refresh_interval=case.ppe.coarse_refresh,
+                                     max_reuse=case.ppe.hierarchy_reuse)
         self.timers = Timers()
         self.ppe_iterations: list[int] = []
         n = P.n
