@@ -94,22 +94,16 @@ def _fill_rows(x, y, mass, rho, coef, n_rows, n_fluid, ptr, idx, surface, h, ker
         a_idx[start] = i
         a_val[start] = diag
         rhs[i] += corr
-        # insertion sort of the row by column (rows hold a few dozen entries)
-        for m in range(start + 1, pos):
-            cj = a_idx[m]
-            cv = a_val[m]
-            q = m - 1
-            while q >= start and a_idx[q] > cj:
-                a_idx[q + 1] = a_idx[q]
-                a_val[q + 1] = a_val[q]
-                q -= 1
-            a_idx[q + 1] = cj
-            a_val[q + 1] = cv
 
 
 def assemble_laplacian(x, y, mass, rho, coef, n_rows, n_fluid, ptr, idx, surface, h, kernel,
                        diag_scale, wall_of_dummy, rho0, gx, gy, rhs, n_corr, gpx, gpy):
-    """CSR matrix of the flipped Shao-Lo operator over the first n_rows particles."""
+    """CSR matrix of the flipped Shao-Lo operator over the first n_rows particles.
+
+    Each row holds its diagonal first, then the neighbours in neighbour-list order: the
+    columns are not sorted (sorting the rows took two thirds of the fill, 11.6 -> ~4 ms
+    a step at 20k particles); the compiled kernels do not need it, and the multigrid
+    set-up sorts a copy (MultigridPreconditioner)."""
     counts = np.empty(n_rows, np.int64)
     _count_row_entries(n_rows, n_fluid, ptr, idx, surface, wall_of_dummy, counts)
     a_ptr = np.zeros(n_rows + 1, np.int64)
@@ -121,8 +115,7 @@ def assemble_laplacian(x, y, mass, rho, coef, n_rows, n_fluid, ptr, idx, surface
                wall_of_dummy, rho0, gx, gy, rhs, n_corr, gpx, gpy, a_ptr, a_idx, a_val)
     mat = sp.csr_matrix((a_val, a_idx, a_ptr), shape=(n_rows, n_rows))
     if wall_of_dummy.shape[0]:
-        mat.sum_duplicates()
-    mat.has_sorted_indices = True
+        mat.sum_duplicates()  # (sorts the rows as well)
     return mat
 
 
@@ -493,7 +486,7 @@ class MultigridPreconditioner:
     (_vcycle); the levels are kept as flattened CSR arrays."""
 
     def __init__(self, mat, multigrid: str = "smoothed_aggregation"):
-        ml = HIERARCHIES[multigrid](mat)
+        ml = HIERARCHIES[multigrid](mat.tocsr().sorted_indices())
         self._P = [lvl.P.tocsr() for lvl in ml.levels[:-1]]
         self._R = [P.T.tocsr() for P in self._P]
         self.pp = _flatten(self._P)
