@@ -242,8 +242,8 @@ def surface_mae(case, out_dir) -> tuple[dict, list]:
     surfaces = read_surface(out_dir / SURFACE_CSV)
     d = case.domain.water_depth
     per, allerr, profiles = {}, [], []
-    # with Courant stepping an output lands on the first step that ends past t - dt/2 of
-    # the step before, so within one (largest) dt of t
+    # Courant steps land on the output times (integrate.land_on); a fixed dt that does not
+    # divide the interval, or a run of an older version, is within one dt of t
     tol = max(TIME_MATCH, case.time.dt + 1e-9)
     for t, meas in data.items():
         match = sorted((s for s in surfaces if abs(s[0] - t) <= tol), key=lambda s: abs(s[0] - t))
