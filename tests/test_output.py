@@ -314,3 +314,17 @@ def test_courant_stepping_lands_on_the_output_times():
     assert seen == pytest.approx([0.0, 0.015, 0.03, 0.04, 0.045, 0.05], abs=1e-12)
     # ceil(0.015 / 0.0035) = 5 steps to 0.015, 5 to 0.03, 3 to 0.04, 2 to 0.045, 2 to 0.05
     assert sim.step_count == 5 + 5 + 3 + 2 + 2
+
+
+def test_a_remainder_below_five_percent_of_a_step_is_not_stepped():
+    """After a resume with other output times the next one can be a hair ahead: no step
+    of 1e-8 s (whose pressure came out zero), the output follows one step later."""
+    from poresph.setup.tank import build_particles
+    from poresph.solver import Simulation
+    case = load_case_text(TINY.replace("end = 0.02", "end = 0.02\nstepping = \"courant\"\n"
+                                       "courant = 0.1\ndt = 0.0035"))
+    sim = Simulation(case, build_particles(case))
+    sim.step(0.0035)
+    dt_full = sim.choose_dt()
+    assert sim.choose_dt(sim.t + 1e-8) == dt_full
+    assert sim.choose_dt(sim.t + 0.5 * dt_full) == pytest.approx(0.5 * dt_full)

@@ -144,7 +144,9 @@ class Simulation:
         nu = self.case.fluid.viscosity / self.rho0
         if nu > 0:
             dt = min(dt, 0.125 * self.h * self.h / nu)  # viscous bound
-        if until is not None and until - self.t > 1e-12:
+        if until is not None and until - self.t > 0.05 * dt:
+            # (a remainder below 5 % of a step, possible after a resume with other output
+            # times, is not worth a step of its own: the output comes one step later)
             dt = land_on(dt, until - self.t)
         return dt
 
@@ -328,7 +330,7 @@ class Simulation:
         c = self.case
         n = int(math.floor(c.time.end / c.output.interval + 1e-9))
         times = set(np.round(np.arange(n + 1) * c.output.interval, 12).tolist())
-        times.update(t for t in c.output.comparison_times if t <= c.time.end + 1e-12)
+        times.update(round(t, 12) for t in c.output.comparison_times if t <= c.time.end + 1e-12)
         times.add(round(c.time.end, 12))
         return np.array(sorted(times))
 

@@ -10,9 +10,9 @@ from numba import njit, prange
 def land_on(dt: float, remaining: float) -> float:
     """The step that splits ``remaining`` into ceil(remaining / dt) equal steps of at most dt.
 
-    Used with Courant stepping so a run arrives at its output times exactly; the step is
-    shortened at most once per output interval and never below half of dt unless
-    ``remaining`` itself is shorter.
+    Used with Courant stepping so a run arrives at its output times exactly; the steps of
+    an interval are shortened alike, never below half of dt unless ``remaining`` itself
+    is shorter.
     """
     if remaining <= dt:
         return remaining

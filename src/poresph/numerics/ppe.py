@@ -238,7 +238,7 @@ class SolveStats:
 # start/join costs more than that (and up to a scheduler quantum when the cores are busy).
 @njit(cache=True, inline="always")
 def _row_dot(indptr, indices, data, x, i):
-    """(row i of A) . x and A_ii. Four partial sums: one running sum waits on the
+    """(row i of A) . x and A_ii (repeated diagonal entries summed). Four partial sums: one running sum waits on the
     latency of each add (measured 1.8-2.1 ns per entry); four in turn do not. The order
     is fixed, so results repeat bit for bit."""
     s0 = 0.0
@@ -258,19 +258,19 @@ def _row_dot(indptr, indices, data, x, i):
         s2 += data[k + 2] * x[j2]
         s3 += data[k + 3] * x[j3]
         if j0 == i:
-            diag = data[k]
-        elif j1 == i:
-            diag = data[k + 1]
-        elif j2 == i:
-            diag = data[k + 2]
-        elif j3 == i:
-            diag = data[k + 3]
+            diag += data[k]
+        if j1 == i:
+            diag += data[k + 1]
+        if j2 == i:
+            diag += data[k + 2]
+        if j3 == i:
+            diag += data[k + 3]
         k += 4
     while k < end:
         j0 = indices[k]
         s0 += data[k] * x[j0]
         if j0 == i:
-            diag = data[k]
+            diag += data[k]
         k += 1
     return (s0 + s1) + (s2 + s3), diag
 
