@@ -101,3 +101,25 @@ def test_reused_hierarchy_solves_later_matrices(multigrid, refresh):
         assert np.abs(p - exact).max() < 1e-5 * np.abs(exact).max()
         x0 = p
     assert solver.rebuilds == 1  # the first hierarchy served all four solves
+
+
+def test_hierarchy_does_not_depend_on_the_global_random_state():
+    """pyamg's set-up draws random vectors; two builds on the same matrix must give the
+    same preconditioner whatever np.random was left at (runs repeat bit for bit)."""
+    from poresph.numerics.ppe import MultigridPreconditioner
+    pb = _problem(16, 1.3, Kernel.WENDLAND_C2.code)
+    mat = _assemble(pb, pb["outside"], np.zeros(pb["n"]))
+    b = np.where(pb["outside"], 0.0, np.sin(7.0 * pb["x"]))
+    out = []
+    for seed in (1, 2):
+        np.random.seed(seed)
+        pre = MultigridPreconditioner(mat, "smoothed_aggregation")
+        x = np.zeros(pb["n"])
+        pre.pcg(b, x, 1e-3, 3, tuple(np.empty(pb["n"]) for _ in range(4)))
+        out.append(x)
+    np.random.seed(5)
+    before = np.random.rand()
+    np.random.seed(5)
+    MultigridPreconditioner(mat, "smoothed_aggregation")
+    assert np.random.rand() == before  # the caller's random state is left alone
+    assert np.array_equal(out[0], out[1])

@@ -486,7 +486,15 @@ class MultigridPreconditioner:
     (_vcycle); the levels are kept as flattened CSR arrays."""
 
     def __init__(self, mat, multigrid: str = "smoothed_aggregation"):
-        ml = HIERARCHIES[multigrid](mat.tocsr().sorted_indices())
+        # pyamg starts its spectral-radius estimates from np.random vectors: a fixed seed
+        # makes two runs of a case give the same numbers (they differed at the solver
+        # tolerance, and the flow then drifted apart), the caller's random state is kept
+        state = np.random.get_state()
+        np.random.seed(20261214)
+        try:
+            ml = HIERARCHIES[multigrid](mat.tocsr().sorted_indices())
+        finally:
+            np.random.set_state(state)
         self._P = [lvl.P.tocsr() for lvl in ml.levels[:-1]]
         self._R = [P.T.tocsr() for P in self._P]
         self.pp = _flatten(self._P)
