@@ -16,7 +16,6 @@ import numpy as np
 from .case import (Case, FreeSurfaceRule, PPESource, SurfaceCondition, TimeStepping,
                    WallPressure)
 from .numerics import integrate
-from .numerics.integrate import land_on
 from .numerics.freesurface import density_surface, divergence_surface
 from .numerics.neighbours import NeighbourList
 from .numerics.porous_field import (PorousField, match_interface_pressure,
@@ -147,7 +146,7 @@ class Simulation:
         if until is not None and until - self.t > 0.05 * dt:
             # (a remainder below 5 % of a step, possible after a resume with other output
             # times, is not worth a step of its own: the output comes one step later)
-            dt = land_on(dt, until - self.t)
+            dt = integrate.land_on(dt, until - self.t)
         return dt
 
     def step(self, until: float | None = None) -> None:

@@ -15,8 +15,9 @@ operator (pair weight (c_i + c_j)/2), used by porous formulations; c = 1 in wate
 
 The system is solved by conjugate gradients preconditioned with an algebraic multigrid
 V-cycle (pyamg smoothed aggregation, or classical Ruge-Stueben: ppe.multigrid),
-warm-started from the last pressure. The multigrid hierarchy is kept and reused as preconditioner while the iteration count stays close to
-what a fresh hierarchy gives; it is rebuilt when it degrades.
+warm-started from the last pressure. The multigrid hierarchy is kept and reused as
+preconditioner while the iteration count stays close to what a fresh hierarchy gives;
+it is rebuilt when it degrades or after ppe.hierarchy_reuse solves.
 """
 
 from __future__ import annotations
@@ -238,9 +239,9 @@ class SolveStats:
 # start/join costs more than that (and up to a scheduler quantum when the cores are busy).
 @njit(cache=True, inline="always")
 def _row_dot(indptr, indices, data, x, i):
-    """(row i of A) . x and A_ii (repeated diagonal entries summed). Four partial sums: one running sum waits on the
-    latency of each add (measured 1.8-2.1 ns per entry); four in turn do not. The order
-    is fixed, so results repeat bit for bit."""
+    """(row i of A) . x and A_ii (repeated diagonal entries summed). Four partial sums:
+    one running sum waits on the latency of each add (measured 1.8-2.1 ns per entry);
+    four in turn do not. The order is fixed, so results repeat bit for bit."""
     s0 = 0.0
     s1 = 0.0
     s2 = 0.0
