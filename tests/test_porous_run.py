@@ -1,6 +1,7 @@
 """A short run of the paper's porous-bed case at coarse resolution: the wave is damped
-over the bed (more than on a rigid bed, as (27)-(28) says), the porosity field reaches
-the VTU frames, and the water in the bed stays put on average."""
+over the bed (against a rigid-bed run of the same wave and numerics, by as much as
+(27)-(28) says), the porosity field reaches the VTU frames, and the water in the bed
+stays put on average."""
 
 import glob
 
@@ -9,7 +10,9 @@ import numpy as np
 import pytest
 
 from poresph.case import load_case
+from poresph.physics.theory import damped_height_ratio
 from poresph.runner import run_case
+from poresph.validate import porous_bed, read_csv
 
 COARSE = ["domain.length=3.0", "domain.particle_spacing=0.02", "wave.crest_x=0.8",
           "time.end=0.6", "time.dt=0.002", "output.interval=0.05", "output.plots=false",
@@ -24,12 +27,34 @@ def porous_run(tmp_path_factory):
     return case, out, run_case(case, out, quiet=True)
 
 
-def test_coarse_porous_run_follows_the_damping_theory(porous_run):
+@pytest.fixture(scope="module")
+def rigid_run(tmp_path_factory):
+    """The same wave on a rigid floor at the bed's top: no zone, 0.2 m of water."""
+    case = load_case("cases/solitary_porous.toml",
+                     COARSE + ["porous.zones=[]", "domain.water_depth=0.2",
+                               "output.frames=false"])
+    out = tmp_path_factory.mktemp("rigid")
+    return case, out, run_case(case, out, quiet=True)
+
+
+def test_coarse_porous_run_follows_the_damping_theory(porous_run, rigid_run):
     case, out, m = porous_run
-    assert m["stopped"] is None
-    # (27)-(28) predicts H/H_i = 0.985 after 0.9 m; the coarse run stays within 8 %
+    assert m["stopped"] is None and rigid_run[2]["stopped"] is None
     assert m["wave_height_mre"] < 0.08
     assert m["crest_position_error_m"] < 0.08
+    # the damping the bed causes, apart from the scheme's: the porous run's crest over the
+    # rigid run's, against (27)-(28) over the distance travelled. Measured at this
+    # resolution (dr = 0.02 m, 0.6 s): 2.4 % lost against 1.5 % in theory; with no bed
+    # the ratio is 1 and this fails
+    porous, rigid = read_csv(out / "crest.csv"), read_csv(rigid_run[1] / "crest.csv")
+    assert np.allclose(porous["t"], rigid["t"])
+    x_start, _, h_p, k_h = porous_bed(case)
+    late = porous["t"] >= 0.3
+    model = porous["eta_crest"][late] / rigid["eta_crest"][late]
+    theory = damped_height_ratio(porous["x_crest"][late] - x_start, case.wave.amplitude,
+                                 case.wave_depth, h_p, k_h, case.fluid.gravity)
+    lost_model, lost_theory = 1.0 - model.mean(), 1.0 - theory.mean()
+    assert 0.5 < lost_model / lost_theory < 2.0, (lost_model, lost_theory)
 
 
 def test_porosity_field_in_frames(porous_run):
