@@ -43,9 +43,10 @@ def test_coarse_porous_run_follows_the_damping_theory(porous_run, rigid_run):
     assert m["wave_height_mre"] < 0.08
     assert m["crest_position_error_m"] < 0.08
     # the damping the bed causes, apart from the scheme's: the porous run's crest over the
-    # rigid run's, against (27)-(28) over the distance travelled. Measured at this
-    # resolution (dr = 0.02 m, 0.6 s): 2.4 % lost against 1.5 % in theory; with no bed
-    # the ratio is 1 and this fails
+    # rigid run's, against (27)-(28) over the distance travelled (0.48-0.93 m). Measured
+    # at this resolution (dr = 0.02 m, t = 0.3-0.6 s): 2.44 % of the height lost on
+    # average against 2.55 % in theory; with no bed the ratio is 1 and this fails, with
+    # a bed of 0.2 mm grains (theory 0.014 %) it fails too
     porous, rigid = read_csv(out / "crest.csv"), read_csv(rigid_run[1] / "crest.csv")
     assert np.allclose(porous["t"], rigid["t"])
     x_start, _, h_p, k_h = porous_bed(case)
@@ -54,7 +55,7 @@ def test_coarse_porous_run_follows_the_damping_theory(porous_run, rigid_run):
     theory = damped_height_ratio(porous["x_crest"][late] - x_start, case.wave.amplitude,
                                  case.wave_depth, h_p, k_h, case.fluid.gravity)
     lost_model, lost_theory = 1.0 - model.mean(), 1.0 - theory.mean()
-    assert 0.5 < lost_model / lost_theory < 2.0, (lost_model, lost_theory)
+    assert 0.7 < lost_model / lost_theory < 1.4, (lost_model, lost_theory)
 
 
 def test_porosity_field_in_frames(porous_run):
