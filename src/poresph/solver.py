@@ -344,8 +344,8 @@ class Simulation:
         part = (self.vol, self.lap_scale, self.coef)
         with self.timers("rest"):
             operators.wall_velocities(pos, pairs, self.us, self.vs, nf, P.n, P.surface,
-                                      (P.normal_x, P.normal_y), self.h, self.kernel, self.ue,
-                                      self.ve)
+                                      (P.normal_x, P.normal_y), P.wall_of_dummy, self.dr,
+                                      self.h, self.kernel, self.ue, self.ve)
             self._fluid_source(pos, pairs, dt)
             self._wall_source(pos, pairs, part, dt)
         with self.timers("ppe_assembly"):

@@ -19,6 +19,20 @@ particles (above the water) hold no water and are left out, so their L_i is that
 the water alone. Where the support holds too few particles for L_i to be well
 conditioned (a splash), the uncorrected sum is used (L_i = I).
 
+The gain of L_i is capped at the particles inside the free surface (those with a
+pressure equation of their own): M_i's eigenvalues are floored at 1/1.2. There the
+support is nearly complete (M_i ~ 0.96 I on a lattice) and a small eigenvalue means a
+disordered neighbourhood, not a cut support; correcting it in full made the approximate
+projection non-contracting. Projecting the same velocity field again and again at a
+frozen configuration of the dam break's surge (t = 0.25 s, dr = 0.03 m), the change
+from one projection to the next grew by 5-7 % a projection at an interior particle
+beside the tip (L_i's gain 1.66) with the full correction, and fell by 20-25 % a
+projection with the gain capped at 1.2 (at 1.5 it still grew): an unstable mode that a
+time step applies once a step, and the dam break went unstable after its impact on the
+wall. The free-surface particles keep the full correction (their gradient sets the
+surface's acceleration; a half support has M ~ 0.5 I). Capping at 1.2 changed the
+solitary wave's errors by less than 0.3 % of themselves (docs/numerics.md).
+
 Notation: r_ij = r_i - r_j, grad_i W_ij = r_ij F(r_ij) with F = (1/r) dW/dr
 (physics/kernels.py). ``pos`` is the tuple (x, y); ``pairs`` the CSR neighbour lists
 (ptr, idx) of numerics/neighbours.py. The L_i are stored as three arrays (lxx, lxy, lyy).
@@ -35,14 +49,40 @@ from ..physics.kernels import kernel_gradient_factor, kernel_value
 
 # det(M_i) below this (the identity has 1, a half support ~0.25) means a splash: no correction
 MIN_DETERMINANT = 0.02
+# The largest gain of L_i at the particles with a pressure equation of their own (the
+# water inside the free surface): the eigenvalues of M_i are floored at 1/MAX_INTERIOR_GAIN
+MAX_INTERIOR_GAIN = 1.2
 
 
 @njit(cache=True, inline="always")
-def _inverse(mxx, mxy, myy):
+def _inverse(mxx, mxy, myy, max_gain):
+    """L = M^-1, with M's eigenvalues floored at 1/max_gain (max_gain <= 0: no floor)."""
     det = mxx * myy - mxy * mxy
-    if det > MIN_DETERMINANT and mxx > 0.0:
+    if not (det > MIN_DETERMINANT and mxx > 0.0):
+        return 1.0, 0.0, 1.0
+    if max_gain <= 0.0:
         return myy / det, -mxy / det, mxx / det
-    return 1.0, 0.0, 1.0
+    floor = 1.0 / max_gain
+    half = 0.5 * (mxx + myy)
+    rad = math.sqrt(0.25 * (mxx - myy) ** 2 + mxy * mxy)
+    if half - rad >= floor:
+        return myy / det, -mxy / det, mxx / det
+    l1 = max(half + rad, floor)  # eigenvalues of M, floored
+    l2 = floor
+    # unit eigenvector (ex, ey) of the larger eigenvalue
+    ex = mxy
+    ey = half + rad - mxx
+    norm = math.sqrt(ex * ex + ey * ey)
+    if norm > 1e-300:
+        ex /= norm
+        ey /= norm
+    elif mxx >= myy:
+        ex, ey = 1.0, 0.0
+    else:
+        ex, ey = 0.0, 1.0
+    g1 = 1.0 / l1
+    g2 = 1.0 / l2
+    return (g1 * ex * ex + g2 * ey * ey, (g1 - g2) * ex * ey, g1 * ey * ey + g2 * ex * ex)
 
 
 @njit(cache=True, parallel=True)
@@ -78,7 +118,10 @@ def correction_matrices(pos, pairs, vol, n_fluid, dry, h, kernel, lxx, lxy, lyy,
             myy -= vf * dy * dy
             cx += vf * dx
             cy += vf * dy
-        lxx[i], lxy[i], lyy[i] = _inverse(mxx, mxy, myy)
+        # the surface particles (Dirichlet rows) keep the full correction; the unknowns'
+        # gain is capped (module docstring)
+        lxx[i], lxy[i], lyy[i] = _inverse(mxx, mxy, myy,
+                                          0.0 if dry[i] else MAX_INTERIOR_GAIN)
         det = mxx * myy - mxy * mxy
         corrected[i] = det > MIN_DETERMINANT and mxx > 0.0
         gcx[i] = cx
@@ -196,19 +239,34 @@ def empty_matrices(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 @njit(cache=True, parallel=True)
-def wall_velocities(pos, pairs, u, v, n_fluid, n, dry, normal, h, kernel, ue, ve):
-    """Velocities of the fixed particles for the divergence of the water's velocity:
-    the tangential part of the Shepard average of the water around each,
-    u~ = sum_f u_f W / sum_f W, u_w = u~ - (u~ . n) n: at rest across the wall, so that
-    water running onto it is compression, and a smooth continuation of the water's flow
-    along it, so that the divergence next to a wall is not biased by a standing wall
-    (after Adami et al. 2012). Mirroring the normal part instead (-u~ . n) doubled the
-    wall's push in the projection, which the water alone then had to take: the
-    pressure swung from 0 to 1e5 Pa every other step in the dam break. The fluid part
-    of (ue, ve) is u, v; dry particles get 0."""
+def wall_velocities(pos, pairs, u, v, n_fluid, n, dry, normal, wall_of_dummy, spacing, h,
+                    kernel, ue, ve):
+    """Velocities of the fixed particles for the divergence of the water's velocity.
+
+    Tangential: the tangential part of the Shepard average of the water around each,
+    a smooth continuation of the water's flow along the wall, so that the divergence next
+    to a wall is not biased by a standing wall (after Adami et al. 2012).
+
+    Normal: the odd continuation of the water's normal velocity through the wall's face
+    (half a spacing in front of the wall row), which is zero at the face. A kernel-weighted
+    linear fit u_n = alpha + beta d of the water's normal velocity against the distance
+    d from the face gives beta = d u_n / dn there, and the fixed particle, a distance
+    delta behind the face, carries -beta delta: a flow that turns along the wall
+    (u_n ~ beta d, as under a collapsing column or a wave) reads divergence-free across
+    the face, while water that runs onto the wall (alpha < 0) reads as compression. At
+    rest across the wall (u_n = 0, the former rule) the kink of u_n at the face read as
+    an expansion of the first row under a collapsing column, which the projection took
+    out by letting that row sink into the floor (interior particles held by the
+    collision step by the hundreds). Mirroring the Shepard average (-u~ . n) instead
+    doubled the wall's push (the dam break's pressure swung from 0 to 1e5 Pa every other
+    step). Where the water near the wall is one row only (no slope to fit), u_n = 0.
+    A dummy takes the slope of the wall particle it stands behind. The fluid part of
+    (ue, ve) is u, v; dry particles get 0."""
     x, y = pos
     ptr, idx = pairs
     nxw, nyw = normal
+    n_rows = n - wall_of_dummy.shape[0]
+    slope = np.zeros(n)
     for i in prange(n_fluid):
         ue[i] = u[i]
         ve[i] = v[i]
@@ -217,21 +275,48 @@ def wall_velocities(pos, pairs, u, v, n_fluid, n, dry, normal, h, kernel, ue, ve
         ve[i] = 0.0
         if dry[i]:
             continue
+        w = i - n_fluid
+        nx = nxw[w]
+        ny = nyw[w]
         sw = 0.0
         su = 0.0
         sv = 0.0
+        s1 = 0.0
+        s2 = 0.0
+        t1 = 0.0
         for k in range(ptr[i], ptr[i + 1]):
             j = idx[k]
             if j >= n_fluid:
                 continue
-            w = kernel_value(math.sqrt((x[i] - x[j]) ** 2 + (y[i] - y[j]) ** 2), h, kernel)
-            sw += w
-            su += w * u[j]
-            sv += w * v[j]
+            dx = x[j] - x[i]
+            dy = y[j] - y[i]
+            wgt = kernel_value(math.sqrt(dx * dx + dy * dy), h, kernel)
+            d = dx * nx + dy * ny
+            sw += wgt
+            su += wgt * u[j]
+            sv += wgt * v[j]
+            s1 += wgt * d
+            s2 += wgt * d * d
+            t1 += wgt * (u[j] * nx + v[j] * ny) * d
         if sw > 0.0:
             su /= sw
             sv /= sw
-            w = i - n_fluid
-            un = su * nxw[w] + sv * nyw[w]
-            ue[i] = su - un * nxw[w]
-            ve[i] = sv - un * nyw[w]
+            un = su * nx + sv * ny
+            ue[i] = su - un * nx
+            ve[i] = sv - un * ny
+            var = s2 / sw - (s1 / sw) ** 2
+            if i < n_rows and var > (0.25 * spacing) ** 2:
+                slope[i] = (t1 / sw - un * s1 / sw) / var
+    for i in prange(n_fluid, n):
+        if dry[i]:
+            continue
+        w = i - n_fluid
+        if i < n_rows:  # a wall particle, half a spacing behind the face
+            beta = slope[i]
+            delta = 0.5 * spacing
+        else:  # a dummy: its wall particle's slope, at its own depth
+            wp = wall_of_dummy[i - n_rows]
+            beta = slope[wp]
+            delta = 0.5 * spacing + (x[wp] - x[i]) * nxw[w] + (y[wp] - y[i]) * nyw[w]
+        ue[i] -= beta * delta * nxw[w]
+        ve[i] -= beta * delta * nyw[w]
