@@ -12,8 +12,14 @@ and the pressure grows noisy). The diffusion coefficient (``sph.shifting_law``):
 
 No shift crosses the free surface or a wall: in the surface band (particles whose
 support the surface cuts) only the part tangential to the surface is applied,
-dr_i <- (I - n_i n_i^T) dr_i with n_i = -grad C_i / |grad C_i|; next to a wall the part
-along the wall normal of the nearest wall particle is removed. Shifts are capped at
+dr_i <- (I - n_i n_i^T) dr_i with n_i = -grad C_i / |grad C_i|. Next to a wall the
+part towards the wall (along the nearest wall particle's normal) is removed and the
+part away from it kept: water that a flow presses onto a wall (the first row under a
+draining reservoir or a collapsing column moves towards the floor as the flow spreads)
+is moved back towards its half spacing from the wall's face, where the wall particles'
+share of C puts it. Removing both parts let that row approach the floor until the
+collision step held it at a quarter spacing (the whole first row of the porous dam
+break's reservoir by t = 0.2 s, 20 particles held a step). Shifts are capped at
 ``max_shift``. Velocities are carried to the new position by a first-order Taylor
 expansion, u_i' = u_i + (dr_i . grad) u_i (gradient over the fluid neighbours).
 """
@@ -74,8 +80,9 @@ def shift_vectors(pos, pairs, vol, vel, n_fluid, dry, band, wall_normal, h, kern
         if near_wall >= 0:
             w = near_wall - n_fluid
             dot = sx * wnx[w] + sy * wny[w]
-            sx -= dot * wnx[w]
-            sy -= dot * wny[w]
+            if dot < 0.0:  # towards the wall: removed; away from it: kept
+                sx -= dot * wnx[w]
+                sy -= dot * wny[w]
         mag = math.sqrt(sx * sx + sy * sy)
         if mag > max_shift:
             sx *= max_shift / mag
