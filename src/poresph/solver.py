@@ -510,17 +510,27 @@ class Simulation:
         times.add(round(c.time.end, 12))
         return np.array(sorted(times))
 
-    def run(self, observers=(), progress=None, after_step=()) -> None:
-        """Advance to time.end, calling each observer at every output time and each of
-        ``after_step`` after every step (gauges sampled at their own rate)."""
-        targets = self.output_times()
+    def output_index(self, targets=None) -> tuple[int, bool]:
+        """(k, now): the index in ``output_times()`` of the next output time at or after
+        t, and whether t is that time (``run`` then calls the observers before a step)."""
+        targets = self.output_times() if targets is None else targets
         k = int(np.searchsorted(targets, self.t - 1e-9))
+        return k, bool(k < len(targets) and abs(targets[k] - self.t) < 1e-9)
+
+    def run(self, observers=(), progress=None, after_step=(), before_step=()) -> None:
+        """Advance to time.end, calling each observer at every output time, each of
+        ``before_step`` before every step (the state then complete, outputs included) and
+        each of ``after_step`` after every step (gauges sampled at their own rate)."""
+        targets = self.output_times()
+        k, now = self.output_index(targets)
         end = self.case.time.end
-        if k < len(targets) and abs(targets[k] - self.t) < 1e-9:
+        if now:
             for obs in observers:
                 obs(self)
             k += 1
         while self.t < end - 1e-9:
+            for hook in before_step:
+                hook(self)
             self.step(targets[k] if k < len(targets) else None)
             for hook in after_step:
                 hook(self)
