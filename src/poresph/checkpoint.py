@@ -12,9 +12,11 @@ Layout (HDF5, readable with h5py or any HDF5 tool):
     /case_toml       the case as run (TOML text)
     /particles/*     every array of state.Particles (x, y, u, v, p, ...); attrs n_fluid,
                      n_wall. ``p`` is also the warm start of the next PPE solve.
-    /simulation/*    the Simulation's per-particle workspace arrays (gpx, gpy, rho_star,
-                     ...): all of them, so that whatever carries over between steps is kept
-    /porous/*        PorousField arrays, when the case has porous zones
+    /simulation/*    the Simulation's arrays that carry over between steps, by name
+                     (SIMULATION_ARRAYS: piezo, gx, gy, acc_x, acc_y, rho_star, advect);
+                     attrs: its scalars (SIMULATION_SCALARS: wall_contacts, wave_speed).
+                     Files of older versions hold all per-particle arrays, and the
+                     porous field in /porous (empty now): what is not listed is ignored
     /outflow/*       the record of the fluid particles that left the domain (t, id, x,
                      y, u, v, mass, side: numerics/outflow.py); absent in older files
     /solver/solver, /solver/neighbours
@@ -25,11 +27,11 @@ Layout (HDF5, readable with h5py or any HDF5 tool):
     /ppe_iterations  CG iterations of every step so far
     /clamped         fraction of the fluid's pressures clamped to 0, every step so far
     /timers          attrs: seconds per phase
-    /observer        attrs: calls, last_crest, bytes of crest.csv / gauges.csv /
-                     surface.csv at the checkpoint; datasets frame_t,
-                     frame_file (the particles.pvd entries)
-    /run             attrs: wall_seconds, setup_seconds, outputs_done,
-                     next_checkpoint_t, resumes
+    /observer        attrs: the Observer's state() (output/writers.py): calls,
+                     last_crest, gauges_*, out_rows, bytes of each CSV file at the
+                     checkpoint; datasets frame_t, frame_file (the particles.pvd entries)
+    /run             attrs: the run's state (run/resume.py): wall_seconds, setup_seconds,
+                     outputs_done, next_checkpoint_t, resumes, progress_t
 
 The pickled objects are only ever read from checkpoints this program wrote: do not
 resume from a checkpoint file of unknown origin.
@@ -40,7 +42,7 @@ from __future__ import annotations
 import os
 import pickle
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -70,7 +72,7 @@ class Snapshot:
     n_fluid: int = 0
     n_wall: int = 0
     simulation: dict = field(default_factory=dict)
-    porous: dict = field(default_factory=dict)
+    scalars: dict = field(default_factory=dict)  # SIMULATION_SCALARS
     outflow: dict = field(default_factory=dict)  # the record of removed particles
     solver: dict = field(default_factory=dict)  # name -> pickled bytes
     ppe_iterations: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
@@ -84,26 +86,39 @@ class Snapshot:
 
 # --- capturing and restoring a Simulation -------------------------------------------------
 
-
-def _sizes(sim) -> set[int]:
-    P = sim.P
-    sizes = {P.n, P.n_rows, P.n_fluid}
-    nu = getattr(sim, "n_unknowns", None)
-    if isinstance(nu, int):
-        sizes.add(nu)
-    return sizes
-
-
-def _arrays(obj, sizes=None) -> dict[str, np.ndarray]:
-    """The numpy-array attributes of ``obj`` (per-particle ones only, when ``sizes``)."""
-    out = {}
-    for name, value in vars(obj).items():
-        if not isinstance(value, np.ndarray) or value.ndim == 0:
-            continue
-        if sizes is not None and value.shape[0] not in sizes:
-            continue
-        out[name] = value
-    return out
+# What a Simulation carries from one step to the next, by name: a checkpoint saves these
+# and nothing else of it. Every other attribute is rebuilt by Simulation(case, particles)
+# from the checkpoint's particles or recomputed by each step before it is read
+# (SIMULATION_REBUILT). tests/test_checkpoint.py fails on an attribute in no list, so a
+# new one has to be sorted into one: state here, workspace or configuration there.
+SIMULATION_SCALARS = (
+    "wall_contacts",  # particles put back in front of a wall so far (metrics)
+    "wave_speed",  # the Courant rule's least speed, from the water depth at t = 0
+)
+SIMULATION_ARRAYS = (
+    "piezo",  # the piezometric pressure P: the next PPE solve's warm start
+    "gx", "gy",  # grad P / rho0: the next Laplacian correction (ppe.laplacian_correction)
+    "acc_x", "acc_y",  # the last acceleration: the surface particles' pressure
+    "rho_star",  # rho*, also P.rho's source
+    "advect",  # 1 / n at the last step's positions: the Courant speed of the next step
+)
+# saved in their own places: t, step_count, dt (attributes), the particles, the outflow
+# record, the pickled solver and neighbour list, the per-step series and the timers
+SIMULATION_OWN = ("t", "step_count", "dt", "P", "outflow", "solver", "neighbours",
+                  "ppe_iterations", "clamped", "timers")
+SIMULATION_REBUILT = (
+    # configuration, from the case
+    "case", "dr", "h", "kernel", "rho0", "body", "up", "all_fixed", "n_unknowns",
+    "vol0", "wall_map", "diag_scale", "ref_table", "offset_surface", "grad_flux",
+    "shift_law", "_detect", "_dry_walls", "_fluid_source", "_wall_source", "_gradient",
+    # the porosity field: rebuilt from the positions, by the constructor and every step
+    "porous", "coef", "grad_scale", "rho_ref", "vol", "delta", "lap_scale",
+    "full_divergence", "inv_rho",
+    # workspace that each step fills before it reads it
+    "xs", "ys", "us", "vs", "ue", "ve", "ax", "ay", "rho_fixed", "p_surface", "pd",
+    "status", "band", "div", "rhs", "lxx", "lxy", "lyy", "corrected", "gcx", "gcy",
+    "colour", "damp", "shift_x", "shift_y", "_moved", "_partner_tmp",
+)
 
 
 def _copy_into(buffers: dict | None, arrays: dict) -> dict:
@@ -119,35 +134,35 @@ def _copy_into(buffers: dict | None, arrays: dict) -> dict:
     return out
 
 
+def _particle_arrays(P) -> dict[str, np.ndarray]:
+    """Every array field of state.Particles (the dataclass's declared fields)."""
+    return {f.name: getattr(P, f.name) for f in fields(P)
+            if isinstance(getattr(P, f.name), np.ndarray)}
+
+
 def capture(sim, case_toml: str, with_solver: bool = True, reuse: Snapshot | None = None,
             reason: str = "periodic") -> Snapshot:
     """The state of ``sim`` now (between steps). ``with_solver`` adds the pickled
     pressure solver and neighbour list; ``reuse`` recycles an older snapshot's buffers."""
     P = sim.P
-    sizes = _sizes(sim)
     snap = Snapshot(t=float(sim.t), step_count=int(sim.step_count), dt=float(sim.dt),
                     case_toml=case_toml, n_fluid=int(P.n_fluid), n_wall=int(P.n_wall),
                     reason=reason)
-    snap.particles = _copy_into(reuse.particles if reuse else None, _arrays(P))
-    snap.simulation = _copy_into(reuse.simulation if reuse else None, _arrays(sim, sizes))
-    porous = getattr(sim, "porous", None)
-    if porous is not None:
-        snap.porous = _copy_into(reuse.porous if reuse else None, _arrays(porous, sizes))
-    outflow = getattr(sim, "outflow", None)
-    if outflow is not None:
-        snap.outflow = outflow.state()
+    snap.particles = _copy_into(reuse.particles if reuse else None, _particle_arrays(P))
+    snap.simulation = _copy_into(reuse.simulation if reuse else None,
+                                 {name: getattr(sim, name) for name in SIMULATION_ARRAYS})
+    snap.scalars = {name: getattr(sim, name) for name in SIMULATION_SCALARS}
+    snap.outflow = sim.outflow.state()
     if with_solver:
         for name in ("solver", "neighbours"):
-            obj = getattr(sim, name, None)
-            if obj is not None:
-                try:
-                    snap.solver[name] = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
-                except Exception:  # not picklable: the resumed run rebuilds it
-                    pass
-    snap.ppe_iterations = np.asarray(getattr(sim, "ppe_iterations", []), np.int64).copy()
-    snap.clamped = np.asarray(getattr(sim, "clamped", []), np.float64).copy()
-    timers = getattr(sim, "timers", None)
-    snap.timers = dict(getattr(timers, "seconds", {}))
+            try:
+                snap.solver[name] = pickle.dumps(getattr(sim, name),
+                                                 protocol=pickle.HIGHEST_PROTOCOL)
+            except Exception:  # not picklable: the resumed run rebuilds it
+                pass
+    snap.ppe_iterations = np.asarray(sim.ppe_iterations, np.int64).copy()
+    snap.clamped = np.asarray(sim.clamped, np.float64).copy()
+    snap.timers = dict(sim.timers.seconds)
     return snap
 
 
@@ -158,31 +173,31 @@ def particles_from(snap: Snapshot):
     return Particles(n_fluid=snap.n_fluid, n_wall=snap.n_wall, **arrays)
 
 
-def _restore_arrays(obj, arrays: dict) -> None:
-    for name, value in arrays.items():
-        current = getattr(obj, name, None)
-        if isinstance(current, np.ndarray) and current.shape == value.shape:
-            np.copyto(current, value.astype(current.dtype, copy=False))
-        else:
-            setattr(obj, name, value.copy())
-
-
 def restore(sim, snap: Snapshot, solver_state: bool = True) -> list[str]:
     """Put the snapshot's state into ``sim`` (built for the same particles).
 
-    Returns notes for the log (e.g. a solver state that could not be reused)."""
+    Returns notes for the log (e.g. a solver state that could not be reused). A file
+    of an older version may lack some of the state (its scalars): ``sim`` keeps what
+    it was built with there."""
     notes = []
     sim.t, sim.step_count, sim.dt = snap.t, snap.step_count, snap.dt
-    _restore_arrays(sim.P, snap.particles)
-    _restore_arrays(sim, snap.simulation)
-    if snap.porous and getattr(sim, "porous", None) is not None:
-        _restore_arrays(sim.porous, snap.porous)
-    if getattr(sim, "outflow", None) is not None:
-        sim.outflow.restore(snap.outflow, sim.P)
+    for obj, arrays, names in ((sim.P, snap.particles, snap.particles),
+                               (sim, snap.simulation, SIMULATION_ARRAYS)):
+        for name in names:
+            if name in arrays:
+                current, value = getattr(obj, name), arrays[name]
+                if isinstance(current, np.ndarray) and current.shape == value.shape:
+                    np.copyto(current, value.astype(current.dtype, copy=False))
+                else:
+                    setattr(obj, name, value.copy())
+    for name in SIMULATION_SCALARS:
+        if name in snap.scalars:
+            setattr(sim, name, type(getattr(sim, name))(snap.scalars[name]))
+    sim.outflow.restore(snap.outflow, sim.P)
     if solver_state:
         for name in ("solver", "neighbours"):
             blob = snap.solver.get(name)
-            if blob is None or getattr(sim, name, None) is None:
+            if blob is None:
                 continue
             try:
                 obj = pickle.loads(blob)
@@ -196,12 +211,9 @@ def restore(sim, snap: Snapshot, solver_state: bool = True) -> list[str]:
                 continue
             setattr(sim, name, obj)
     sim.ppe_iterations[:] = [int(i) for i in snap.ppe_iterations]
-    if hasattr(sim, "clamped"):
-        sim.clamped[:] = [float(v) for v in snap.clamped]
-    timers = getattr(sim, "timers", None)
-    if timers is not None:
-        for k, v in snap.timers.items():
-            timers.seconds[k] = float(v)
+    sim.clamped[:] = [float(v) for v in snap.clamped]
+    for k, v in snap.timers.items():
+        sim.timers.seconds[k] = float(v)
     return notes
 
 
@@ -266,8 +278,11 @@ def write(out_dir: str | Path, snap: Snapshot, keep: int = KEEP) -> Path:
         g.attrs["n_fluid"] = snap.n_fluid
         g.attrs["n_wall"] = snap.n_wall
         _put_arrays(g, snap.particles)
-        _put_arrays(f.create_group("simulation"), snap.simulation)
-        _put_arrays(f.create_group("porous"), snap.porous)
+        g = f.create_group("simulation")
+        _put_arrays(g, snap.simulation)
+        for k, v in snap.scalars.items():
+            g.attrs[k] = v
+        f.create_group("porous")  # empty: older versions read it
         _put_arrays(f.create_group("outflow"), snap.outflow)
         g = f.create_group("solver")
         for name, blob in snap.solver.items():
@@ -342,8 +357,9 @@ def read(path: str | Path) -> Snapshot:
             g = f["particles"]
             snap.n_fluid, snap.n_wall = int(g.attrs["n_fluid"]), int(g.attrs["n_wall"])
             snap.particles = {k: g[k][()] for k in g}
-            snap.simulation = {k: f["simulation"][k][()] for k in f["simulation"]}
-            snap.porous = {k: f["porous"][k][()] for k in f["porous"]}
+            g = f["simulation"]
+            snap.simulation = {k: g[k][()] for k in g}
+            snap.scalars = {k: _attr(v) for k, v in g.attrs.items()}
             if "outflow" in f:
                 snap.outflow = {k: f["outflow"][k][()] for k in f["outflow"]}
             snap.solver = {k: f["solver"][k][()].tobytes() for k in f["solver"]}
@@ -355,8 +371,11 @@ def read(path: str | Path) -> Snapshot:
             obs = {k: _attr(v) for k, v in g.attrs.items()}
             names = [_attr(n) for n in g["frame_file"][()]]
             obs["frames"] = list(zip(g["frame_t"][()].tolist(), names))
+            if "outflow" in f:  # older files: particles_out.csv held the whole record
+                obs.setdefault("out_rows", int(snap.outflow.get("t", np.zeros(0)).size))
             snap.observer = obs
             snap.run = {k: _attr(v) for k, v in f["run"].attrs.items()}
+            snap.run.setdefault("progress_t", snap.t)  # older files
     except CheckpointError:
         raise
     except Exception as exc:  # truncated, corrupt or foreign file
