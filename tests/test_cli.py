@@ -16,7 +16,8 @@ import pytest
 
 from poresph import cli, runner
 from poresph.case import load_case_text
-from poresph.solver import SimulationStopped
+from poresph.run import main as run_main
+from poresph.solver import Simulation, SimulationStopped
 
 TINY = """\
 name = "tiny"
@@ -191,22 +192,14 @@ def test_progress_live_line_is_throttled():
 # --- a stopped or interrupted run (fake solver) ------------------------------------------
 
 
-class _StoppingSimulation:
-    """Stands in for Simulation: two outputs, then it goes 'unstable' (or Ctrl-C)."""
+class _StoppingSimulation(Simulation):
+    """A Simulation whose loop fakes two steps with outputs, then goes 'unstable' (or
+    Ctrl-C) before its third."""
 
     error: BaseException = SimulationStopped("particle 5 at (0.1, 0.3) m has left the tank",
                                              7, 0.007, 5)
 
-    def __init__(self, case, particles):
-        from poresph.solver import Timers
-        self.case, self.P = case, particles
-        self.t, self.step_count, self.dt = 0.0, 0, case.time.fixed_dt
-        self.ppe_iterations = []
-        self.clamped = []
-        self.vol = particles.mass / case.fluid.density  # the probes read volumes
-        self.timers = Timers()
-
-    def run(self, observers=(), progress=None, after_step=()):
+    def run(self, observers=(), progress=None, after_step=(), before_step=()):
         for k in range(2):
             for obs in observers:
                 obs(self)
@@ -218,7 +211,7 @@ class _StoppingSimulation:
 
 
 def test_stopped_run_keeps_outputs_and_exits_3(case_file, tmp_path, capsys, monkeypatch):
-    monkeypatch.setattr(runner, "Simulation", _StoppingSimulation)
+    monkeypatch.setattr(run_main, "Simulation", _StoppingSimulation)
     out = tmp_path / "out"
     assert cli.main(["run", str(case_file), "--out", str(out), "--quiet"]) == 3
     err = capsys.readouterr().err
@@ -236,7 +229,7 @@ def test_interrupted_run_exits_130(case_file, tmp_path, capsys, monkeypatch):
     class Interrupted(_StoppingSimulation):
         error = KeyboardInterrupt()
 
-    monkeypatch.setattr(runner, "Simulation", Interrupted)
+    monkeypatch.setattr(run_main, "Simulation", Interrupted)
     out = tmp_path / "out"
     assert cli.main(["run", str(case_file), "--out", str(out), "--quiet"]) == 130
     assert f"outputs kept in {out}" in capsys.readouterr().err
@@ -244,7 +237,7 @@ def test_interrupted_run_exits_130(case_file, tmp_path, capsys, monkeypatch):
 
 
 def test_run_case_reraises_and_writes_metrics(tmp_path, monkeypatch):
-    monkeypatch.setattr(runner, "Simulation", _StoppingSimulation)
+    monkeypatch.setattr(run_main, "Simulation", _StoppingSimulation)
     case = load_case_text(TINY)
     stream = io.StringIO()
     with pytest.raises(SimulationStopped):

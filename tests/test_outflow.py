@@ -18,6 +18,7 @@ import pytest
 
 from poresph import checkpoint as ckpt
 from poresph import cli, runner
+from poresph.run import main as run_main
 from poresph.case import CaseError, load_case_text
 from poresph.numerics import outflow as outflow_mod
 from poresph.numerics.ppe import PressureSolver, floating_rows, pin_rows
@@ -71,7 +72,7 @@ def _kick(monkeypatch, v: float, row: str = "top"):
         seen.update(index=i, id=int(P.ids[i]), n_fluid=P.n_fluid)
         return P
 
-    monkeypatch.setattr(runner, "build_particles", kicked)
+    monkeypatch.setattr(run_main, "build_particles", kicked)
     return seen
 
 

@@ -29,6 +29,8 @@ from poresph import checkpoint as ckpt
 from poresph import cli, runner, runlock
 from poresph.case import Case, CaseError, load_case_text
 from poresph.output.vtu import read_pvd
+from poresph.run import main as run_main
+from poresph.solver import Simulation
 from poresph.validate import read_csv
 
 TINY = """\
@@ -253,7 +255,7 @@ def test_hard_interrupt_mid_step_keeps_the_last_good_state(tmp_path, monkeypatch
     ref = tmp_path / "ref"
     runner.run_case(case, ref, quiet=True)
 
-    class Broken(runner.Simulation):
+    class Broken(Simulation):
         def step(self, until=None):
             if self.step_count == 23:
                 self.P.x[:] = np.nan  # half-way through
@@ -261,7 +263,7 @@ def test_hard_interrupt_mid_step_keeps_the_last_good_state(tmp_path, monkeypatch
             super().step(until)
 
     out = tmp_path / "out"
-    monkeypatch.setattr(runner, "Simulation", Broken)
+    monkeypatch.setattr(run_main, "Simulation", Broken)
     with pytest.raises(KeyboardInterrupt) as info:
         runner.run_case(case, out, quiet=True)
     monkeypatch.undo()

@@ -87,7 +87,7 @@ def _error(message: str) -> None:
 def _run(args) -> int:
     from .case import CaseError, load_case
     from .checkpoint import CheckpointError
-    from .runner import OutputDirError, OutputExistsError, run_case
+    from .run import OutputDirError, OutputExistsError, run_case
     from .solver import SimulationStopped
 
     resume_dir = None

@@ -28,7 +28,9 @@ from __future__ import annotations
 import csv
 import io
 import math
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -453,3 +455,181 @@ def dam_break_front(case, out_dir) -> tuple[dict, dict]:
     series = {"T": T, "Z": Z, "T_wall": tw * scale, "H_wall": wall / a, "data": data,
               "computed": computed, "a": a}
     return metrics, series
+
+
+# --- the table of validations a run makes -------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Validation:
+    """One comparison of a run with theory or measurement (run/report.py loops over
+    VALIDATIONS after the loop, for a run that wrote outputs).
+
+    ``applies(case)``: whether the case gets it; ``measure(case, out_dir)``: (the keys it
+    adds to metrics.json, the data its figures need); ``lines(case, values)``: its log lines;
+    ``rows(metrics)``: its (quantity, value, target) rows of the run's error table;
+    ``plot(case, out_dir, data)``: its figures' paths (output.plots). A new validation is
+    one entry here plus its function above.
+    """
+
+    name: str  # what a failure warning calls it
+    applies: Callable
+    measure: Callable
+    lines: Callable = lambda case, values: []
+    rows: Callable = lambda metrics: []
+    plot: Callable = lambda case, out_dir, data: []
+
+
+def fmt(v) -> str:
+    """A metric as the log writes it: 4 significant digits, 'n/a' for None and NaN."""
+    return "n/a" if v is None or not math.isfinite(v) else f"{v:.4g}"
+
+
+def _solitary_lines(case, values: dict) -> list[str]:
+    lines = [f"validation against the solitary wave it started from "
+             f"({values.get('wave_theory', '?')}):",
+             f"  crest height error max |eta_c - a|/a: "
+             f"{fmt(values.get('crest_height_error_max'))}",
+             f"  crest position error at the last comparison time: "
+             f"{fmt(values.get('crest_position_error_m'))} m"]
+    lines += [f"  profile RMS / a at t = {t} s: {fmt(v)}"
+              for t, v in values.get("profile_rms_over_a", {}).items()]
+    return lines
+
+
+def _solitary_rows(m: dict) -> list[tuple]:
+    # against the rigid-bed solution (25): targets only where there is no bed to damp it
+    bed = "wave_height_mre" in m
+    tgt = (lambda v: "- (vs rigid-bed (25))") if bed else (lambda v: v)
+    rows = [("crest height max |eta_c - a|/a", m["crest_height_error_max"], tgt("0.05")),
+            ("crest position error [m]", m["crest_position_error_m"], tgt("0.03"))]
+    rows += [(f"profile RMS/a at t = {t} s", v, tgt("0.10"))
+             for t, v in m.get("profile_rms_over_a", {}).items()]
+    return rows
+
+
+def _solitary_plots(case, out_dir, series) -> list:
+    from .output import plots
+    made = plots.solitary_plots(series, case.name, out_dir)
+    if case.porous.zones and case.output.frames:
+        from .output.fields import porous_field_plots
+        made += porous_field_plots(case, out_dir, series)
+    return made
+
+
+def _damping(case, out_dir) -> tuple[dict, dict]:
+    crest = read_csv(Path(out_dir) / CREST_CSV)
+    mre, damping = wave_height_mre(case, crest["t"], crest["x_crest"], crest["eta_crest"])
+    return {"wave_height_mre": mre}, damping
+
+
+def _damping_plot(case, out_dir, damping) -> list:
+    if not damping:
+        return []
+    from .output import plots
+    series = {"damping": damping, "amplitude": case.wave.amplitude,
+              "depth": case.wave_depth, "gravity": case.fluid.gravity}
+    folder = Path(out_dir) / plots.PLOT_DIR
+    folder.mkdir(parents=True, exist_ok=True)
+    return [plots.plot_damping(series, case.name, folder / "fig10_wave_height.png")]
+
+
+def _surface(case, out_dir) -> tuple[dict, list]:
+    mae, profiles = surface_mae(case, out_dir)
+    return {"surface_mae_m": mae}, profiles
+
+
+def _surface_lines(case, values: dict) -> list[str]:
+    mae = values["surface_mae_m"]
+    return [f"free surface vs measured ({case.output.measured_surface}): mean absolute "
+            "deviation "
+            f"{fmt(mae['overall'])} m overall; "
+            + ", ".join(f"t = {k} s: {v:.4f}" for k, v in mae["per_time"].items())]
+
+
+def _surface_plot(case, out_dir, profiles) -> list:
+    if not profiles:
+        return []
+    from .output import plots
+    return [plots.plot_measured_surfaces(profiles, case.name, out_dir,
+                                         [z.polygon() for z in case.porous.zones])]
+
+
+def _front(case, out_dir) -> tuple[dict, dict]:
+    values, series = dam_break_front(case, out_dir)
+    return {"dam_break_front": values}, series
+
+
+def _front_lines(case, values: dict) -> list[str]:
+    v = values["dam_break_front"]
+    hit = v["front_at_wall_t"]
+    return [f"surge front vs {v['data']}: mean |Z - Z_measured| / a = "
+            f"{fmt(v['front_error_mean'])}, max {fmt(v['front_error_max'])} over "
+            f"{v['points_compared']} measured points (mean "
+            f"{fmt(v['front_error_vs_computed_mean'])} from the authors' MPS computation); "
+            f"front at the right wall at t = {'-' if hit is None else f'{hit:.4g}'} s; water "
+            f"on the right wall up to {fmt(v['wall_height_max_m'])} m (t = "
+            f"{fmt(v['wall_height_max_t'])} s)"]
+
+
+def _front_plot(case, out_dir, series) -> list:
+    from .output import plots
+    return [plots.plot_dam_break_front(series, case.name, out_dir)]
+
+
+def _seepage(case, out_dir) -> tuple[dict, dict]:
+    seep = seepage_metrics(case, out_dir)
+    values = {"seepage": seep}
+    if "error" in seep:
+        values["seepage_flux_error"] = seep["error"]
+    return values, seep
+
+
+def _seepage_lines(case, values: dict) -> list[str]:
+    s = values["seepage"]
+    return [f"seepage in x = {list(case.output.flux_window)} m: q = "
+            f"{fmt(s['specific_discharge_m_s'])} m/s at i = {fmt(s['hydraulic_gradient'])}; "
+            "Darcy-Forchheimer "
+            f"{fmt(s.get('darcy_forchheimer_m_s'))} m/s (Forchheimer share of the drag "
+            f"{fmt(s.get('forchheimer_share'))})"]
+
+
+def _seepage_plot(case, out_dir, seep) -> list:
+    from .output import plots
+    from .output.writers import FLUX_CSV
+    return [plots.plot_seepage(read_csv(Path(out_dir) / FLUX_CSV), seep, case.name,
+                               out_dir)]
+
+
+def _solitary(case) -> bool:
+    from .case import WaveKind
+    return case.wave.kind is WaveKind.SOLITARY
+
+
+VALIDATIONS = (
+    Validation("validation against the solitary wave", _solitary, solitary_metrics,
+               _solitary_lines, _solitary_rows, _solitary_plots),
+    Validation("validation of the damping over the porous bed",
+               lambda case: _solitary(case) and bool(case.porous.zones), _damping,
+               lambda case, v: ["  wave height H/H_i over the porous bed vs (27)-(28): mean "
+                          f"relative error {fmt(v['wave_height_mre'])} (paper: 0.0354)"],
+               lambda m: [("wave height H/H_i vs (27)-(28), mean rel. error",
+                           m["wave_height_mre"], "0.0354 (paper)")],
+               _damping_plot),
+    Validation("comparison with the measured surface",
+               lambda case: bool(case.output.measured_surface), _surface, _surface_lines,
+               lambda m: [("free surface vs measured, MAE [m]", m["surface_mae_m"]["overall"],
+                           "0.015")],
+               _surface_plot),
+    Validation("comparison with the measured front",
+               lambda case: bool(case.output.measured_front), _front, _front_lines,
+               lambda m: [("surge front vs measured, mean |Z - Z_m| / a",
+                           m["dam_break_front"]["front_error_mean"], "-")],
+               _front_plot),
+    Validation("seepage comparison", lambda case: case.output.flux_window is not None,
+               _seepage, _seepage_lines,
+               lambda m: ([("Darcy flux vs Darcy-Forchheimer, rel. error",
+                            m["seepage_flux_error"], "0.03")]
+                          if "seepage_flux_error" in m else []),
+               _seepage_plot),
+)

@@ -101,8 +101,8 @@ class Observer:
     At each call it measures the free surface of ``sim.P``, appends to crest.csv and
     surface.csv, and writes a particle frame when ``case.output.frames``; ``after_step``
     (a hook of Simulation.run) samples the gauges at their own rate. ``state()`` and
-    ``restore()`` carry what a resumed run needs (the output files are cut back by the
-    runner).
+    ``restore()`` carry what a resumed run needs (run/resume.py cuts the output files
+    back to the sizes ``state()`` lists before the Observer opens them again).
     """
 
     def __init__(self, case, out_dir: str | Path, append: bool = False):
@@ -151,32 +151,45 @@ class Observer:
             self.gauges.rows(rows)
 
     def state(self) -> dict:
-        """Flat (checkpoint attributes): calls, last_crest, gauges_*."""
-        out = {"calls": int(self.calls), "last_crest": [float(v) for v in self.last_crest]}
+        """Flat (checkpoint attributes): calls, last_crest, gauges_*, out_rows, and what
+        the files hold now: ``bytes:<name>`` of each CSV file, ``has_frames`` and
+        ``frames`` (the particles.pvd entries), to cut them back to on a resume."""
+        out = {"calls": int(self.calls), "last_crest": [float(v) for v in self.last_crest],
+               "out_rows": int(self.out_rows)}
         out.update({f"gauges_{k}": v for k, v in self.sampler.state().items()})
+        for series in self._series():
+            out[f"bytes:{series.path.name}"] = (series.path.stat().st_size
+                                                if series.path.is_file() else 0)
+        out["has_frames"] = self.frames is not None
+        out["frames"] = list(self.frames.frames) if self.frames is not None else []
         return out
 
     def restore(self, state: dict) -> None:
+        """Take back ``state()`` of a checkpoint (the files already cut back to it)."""
         self.calls = int(state.get("calls", 0))
         crest = state.get("last_crest", [math.nan, math.nan])
         self.last_crest = (float(crest[0]), float(crest[1]))
+        self.out_rows = int(state.get("out_rows", 0))
         self.sampler.restore({k[len("gauges_"):]: v for k, v in state.items()
                               if k.startswith("gauges_")})
 
     def record_outflow(self, sim) -> int:
         """Append the particles removed since the last call to particles_out.csv; returns
         how many. Called after every step (not only at output times)."""
-        outflow = getattr(sim, "outflow", None)
-        if outflow is None or outflow.count <= self.out_rows:
+        outflow = sim.outflow
+        if outflow.count <= self.out_rows:
             return 0
         start, self.out_rows = self.out_rows, outflow.count
         self.particles_out.rows(outflow.rows(start))
         return self.out_rows - start
 
+    def _series(self) -> list[CsvSeries]:
+        return [w for w in (self.crest, self.gauges, self.surface, self.flux,
+                            self.particles_out) if w is not None]
+
     def close(self) -> None:
-        for w in (self.crest, self.gauges, self.surface, self.flux, self.particles_out):
-            if w is not None:
-                w.close()
+        for w in self._series():
+            w.close()
 
     def __enter__(self):
         return self
