@@ -18,37 +18,11 @@ from poresph import cli, runner
 from poresph.case import load_case_text
 from poresph.run import main as run_main
 from poresph.solver import Simulation, SimulationStopped
-
-TINY = """\
-name = "tiny"
-[domain]
-length = 0.3
-height = 0.2
-particle_spacing = 0.02
-water_depth = 0.1
-[wave]
-kind = "solitary"
-amplitude = 0.02
-crest_x = 0.15
-[time]
-end = 1.0
-[output]
-interval = 0.01
-plots = false
-[gauges]
-x = [0.1, 0.25]
-"""
+from tiny_cases import SOLITARY as TINY
 
 METRIC_KEYS = {"n_particles", "n_fluid", "n_steps", "wall_seconds", "ppe_iterations_mean",
                "ppe_iterations_max", "simulated_time", "phase_seconds", "stopped",
                "crest_height_error_max", "crest_position_error_m", "profile_rms_over_a"}
-
-
-@pytest.fixture
-def case_file(tmp_path):
-    path = tmp_path / "tiny.toml"
-    path.write_text(TINY)
-    return path
 
 
 # --- case errors -------------------------------------------------------------------------
@@ -65,16 +39,16 @@ def test_unknown_key_in_file_exits_2(tmp_path, capsys):
     assert not (tmp_path / "out").exists()
 
 
-def test_unknown_key_in_set_exits_2(case_file, tmp_path, capsys):
-    rc = cli.main(["run", str(case_file), "--out", str(tmp_path / "out"),
+def test_unknown_key_in_set_exits_2(solitary_case_file, tmp_path, capsys):
+    rc = cli.main(["run", str(solitary_case_file), "--out", str(tmp_path / "out"),
                    "--set", "ppe.tolerence=1e-7"])
     assert rc == 2
     err = capsys.readouterr().err
     assert "ppe.tolerence" in err and "did you mean ppe.tolerance" in err
 
 
-def test_bad_set_syntax_and_missing_file_exit_2(case_file, tmp_path, capsys):
-    assert cli.main(["run", str(case_file), "--set", "time.end"]) == 2
+def test_bad_set_syntax_and_missing_file_exit_2(solitary_case_file, tmp_path, capsys):
+    assert cli.main(["run", str(solitary_case_file), "--set", "time.end"]) == 2
     assert "KEY=VALUE" in capsys.readouterr().err
     assert cli.main(["run", str(tmp_path / "nope.toml")]) == 2
     assert "no such case file" in capsys.readouterr().err
@@ -84,13 +58,13 @@ def test_bad_set_syntax_and_missing_file_exit_2(case_file, tmp_path, capsys):
 # --- output folder -----------------------------------------------------------------------
 
 
-def test_existing_output_folder_refused_without_force(case_file, tmp_path, capsys,
+def test_existing_output_folder_refused_without_force(solitary_case_file, tmp_path, capsys,
                                                       monkeypatch):
     monkeypatch.chdir(tmp_path)
     default = Path("runs") / "tiny"  # the default folder: runs/<case name>
     default.mkdir(parents=True)
     (default / "keep.txt").write_text("precious")
-    assert cli.main(["run", str(case_file)]) == 2
+    assert cli.main(["run", str(solitary_case_file)]) == 2
     err = capsys.readouterr().err
     assert str(default) in err and "--force" in err
     assert (default / "keep.txt").read_text() == "precious"
@@ -210,10 +184,10 @@ class _StoppingSimulation(Simulation):
         raise self.error
 
 
-def test_stopped_run_keeps_outputs_and_exits_3(case_file, tmp_path, capsys, monkeypatch):
+def test_stopped_run_keeps_outputs_and_exits_3(solitary_case_file, tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(run_main, "Simulation", _StoppingSimulation)
     out = tmp_path / "out"
-    assert cli.main(["run", str(case_file), "--out", str(out), "--quiet"]) == 3
+    assert cli.main(["run", str(solitary_case_file), "--out", str(out), "--quiet"]) == 3
     err = capsys.readouterr().err
     assert "step 7" in err and "t = 0.007 s" in err and "particle 5" in err
     assert "left the tank" in err and f"outputs kept in {out}" in err
@@ -225,13 +199,13 @@ def test_stopped_run_keeps_outputs_and_exits_3(case_file, tmp_path, capsys, monk
     assert "simulation stopped at step 7" in (out / "log.txt").read_text()
 
 
-def test_interrupted_run_exits_130(case_file, tmp_path, capsys, monkeypatch):
+def test_interrupted_run_exits_130(solitary_case_file, tmp_path, capsys, monkeypatch):
     class Interrupted(_StoppingSimulation):
         error = KeyboardInterrupt()
 
     monkeypatch.setattr(run_main, "Simulation", Interrupted)
     out = tmp_path / "out"
-    assert cli.main(["run", str(case_file), "--out", str(out), "--quiet"]) == 130
+    assert cli.main(["run", str(solitary_case_file), "--out", str(out), "--quiet"]) == 130
     assert f"outputs kept in {out}" in capsys.readouterr().err
     assert json.loads((out / "metrics.json").read_text())["stopped"] == "interrupted by the user"
 
@@ -255,13 +229,13 @@ def test_run_case_reraises_and_writes_metrics(tmp_path, monkeypatch):
 # --- end to end --------------------------------------------------------------------------
 
 
-def test_tiny_run_end_to_end(case_file, tmp_path, capsys):
+def test_tiny_run_end_to_end(solitary_case_file, tmp_path, capsys):
     """The real solver on a 228-particle tank for 20 steps, through the console command."""
     out = tmp_path / "run"
     env = dict(os.environ)
     env.setdefault("NUMBA_NUM_THREADS", "1")
     env.setdefault("OPENBLAS_NUM_THREADS", "1")  # tiny dense SVDs in pyamg: threads hurt
-    cmd = [sys.executable, "-m", "poresph.cli", "run", str(case_file), "--out", str(out),
+    cmd = [sys.executable, "-m", "poresph.cli", "run", str(solitary_case_file), "--out", str(out),
            "--set", "time.end=0.02", "--set", "output.comparison_times=[0.01]",
            "--set", 'time.stepping="fixed"']
     proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)

@@ -28,34 +28,9 @@ from poresph.state import Kind
 from poresph.validate import read_csv
 
 from test_robustness import assert_same_run
+from tiny_cases import DROPLET as STILL
 
-STILL = """\
-name = "droplet"
-[domain]
-length = 0.3
-height = 0.2
-particle_spacing = 0.02
-water_depth = 0.1
-[time]
-end = 0.05
-stepping = "fixed"
-[output]
-interval = 0.01
-plots = false
-checkpoint_interval = 0.01
-[outflow]
-top_margin = 0.05
-"""
-
-
-@pytest.fixture(scope="module", autouse=True)
-def one_numba_thread():
-    import numba
-    before = numba.get_num_threads()
-    numba.set_num_threads(1)
-    yield
-    numba.set_num_threads(before)
-
+pytestmark = pytest.mark.usefixtures("one_numba_thread")
 
 def _kick(monkeypatch, v: float, row: str = "top"):
     """Make runs start with one particle (middle of the top or bottom row) moving up or
@@ -76,18 +51,11 @@ def _kick(monkeypatch, v: float, row: str = "top"):
     return seen
 
 
-@pytest.fixture
-def case_file(tmp_path):
-    path = tmp_path / "droplet.toml"
-    path.write_text(STILL)
-    return path
-
-
-def test_droplet_thrown_out_of_the_tank_is_removed_and_counted(case_file, tmp_path, capsys,
+def test_droplet_thrown_out_of_the_tank_is_removed_and_counted(droplet_case_file, tmp_path, capsys,
                                                               monkeypatch):
     kicked = _kick(monkeypatch, 8.0)  # up through the surface; the limit is 0.25 m
     out = tmp_path / "run"
-    assert cli.main(["run", str(case_file), "--out", str(out)]) == 0
+    assert cli.main(["run", str(droplet_case_file), "--out", str(out)]) == 0
     log = capsys.readouterr().out
     assert "1 fluid particle left the domain (top 1" in log
     assert "water out of the domain: 1 fluid particles" in log
@@ -113,10 +81,10 @@ def test_droplet_thrown_out_of_the_tank_is_removed_and_counted(case_file, tmp_pa
     assert np.all(kind[snap.particles["wall_of_dummy"]] == Kind.WALL)
 
 
-def test_losses_above_the_limit_stop_the_run(case_file, tmp_path, capsys, monkeypatch):
+def test_losses_above_the_limit_stop_the_run(droplet_case_file, tmp_path, capsys, monkeypatch):
     _kick(monkeypatch, 8.0)
     out = tmp_path / "run"
-    assert cli.main(["run", str(case_file), "--out", str(out), "--quiet",
+    assert cli.main(["run", str(droplet_case_file), "--out", str(out), "--quiet",
                      "--set", "outflow.max_lost_fraction=0.01"]) == 3
     err = capsys.readouterr().err
     assert "have left the domain, more than outflow.max_lost_fraction = 1 %" in err
@@ -125,11 +93,11 @@ def test_losses_above_the_limit_stop_the_run(case_file, tmp_path, capsys, monkey
     assert "max_lost_fraction" in metrics["stopped"] and metrics["particles_out"] == 1
 
 
-def test_particle_forced_through_the_floor_stops_the_run(case_file, tmp_path, capsys,
+def test_particle_forced_through_the_floor_stops_the_run(droplet_case_file, tmp_path, capsys,
                                                         monkeypatch):
     kicked = _kick(monkeypatch, -40.0, row="bottom")  # 2 dr into the floor in one step
     out = tmp_path / "run"
-    assert cli.main(["run", str(case_file), "--out", str(out), "--quiet"]) == 3
+    assert cli.main(["run", str(droplet_case_file), "--out", str(out), "--quiet"]) == 3
     err = capsys.readouterr().err
     assert f"particle {kicked['id']} at" in err and "has passed through the floor" in err
     assert "try a smaller time.dt" in err

@@ -19,21 +19,7 @@ from poresph.output.writers import (CREST_COLUMNS, CREST_CSV, GAUGES_CSV, SURFAC
 from poresph.physics.theory import solitary_celerity, solitary_elevation
 from poresph.state import Particles
 from poresph import validate
-
-TINY = """
-name = "tiny"
-[domain]
-length = 0.3
-height = 0.2
-particle_spacing = 0.02
-water_depth = 0.1
-[time]
-end = 0.02
-[output]
-interval = 0.01
-[gauges]
-x = [0.1, 0.25]
-"""
+from tiny_cases import STILL as TINY
 
 LONG = """
 name = "synthetic"

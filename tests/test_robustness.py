@@ -2,7 +2,7 @@
 write), clean stops, bad input refused with exit 2, and a property test of the loader.
 One writer per run folder, inf / nan for every float key, degenerate polygons (issue 16).
 
-All runs use a 213-particle tank (tests/test_cli.py's TINY) for at most 120 steps.
+All runs use the tiny tank (tests/tiny_cases.py RESTART) for at most 120 steps.
 """
 
 from __future__ import annotations
@@ -32,28 +32,9 @@ from poresph.output.vtu import read_pvd
 from poresph.run import main as run_main
 from poresph.solver import Simulation
 from poresph.validate import read_csv
+from tiny_cases import RESTART as TINY
 
-TINY = """\
-name = "tiny"
-[domain]
-length = 0.3
-height = 0.2
-particle_spacing = 0.02
-water_depth = 0.1
-[wave]
-kind = "solitary"
-amplitude = 0.02
-crest_x = 0.15
-[time]
-end = 0.12
-stepping = "fixed"
-[output]
-interval = 0.01
-plots = false
-checkpoint_interval = 0.02
-[gauges]
-x = [0.1, 0.25]
-"""
+pytestmark = pytest.mark.usefixtures("one_numba_thread")
 
 OUTPUT_FILES = ("crest.csv", "gauges.csv", "surface.csv", "particles.pvd")
 
@@ -100,28 +81,11 @@ def assert_same_run(out: Path, ref: Path, exact: bool = True) -> None:
             p.name for p in (ref / "particles").iterdir())
 
 
-@pytest.fixture(scope="module", autouse=True)
-def one_numba_thread():
-    """In-process runs on one thread, like the subprocesses (2 shared cores: threads hurt)."""
-    import numba
-    before = numba.get_num_threads()
-    numba.set_num_threads(1)
-    yield
-    numba.set_num_threads(before)
-
-
 @pytest.fixture(scope="module")
-def case_file(tmp_path_factory):
-    path = tmp_path_factory.mktemp("case") / "tiny.toml"
-    path.write_text(TINY)
-    return path
-
-
-@pytest.fixture(scope="module")
-def reference(case_file, tmp_path_factory):
+def reference(restart_case_file, tmp_path_factory):
     """An uninterrupted run, in a subprocess like the killed ones."""
     out = tmp_path_factory.mktemp("ref") / "run"
-    proc = subprocess.run(_cmd(case_file, "--out", out, "--quiet"), env=_env(),
+    proc = subprocess.run(_cmd(restart_case_file, "--out", out, "--quiet"), env=_env(),
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     return out
@@ -183,16 +147,16 @@ def _run_until_checkpoint_then_kill(cmd, out: Path, after: int) -> None:
     return proc.pid
 
 
-def test_kill_9_mid_run_resumes_and_matches(case_file, reference, tmp_path):
+def test_kill_9_mid_run_resumes_and_matches(restart_case_file, reference, tmp_path):
     out = tmp_path / "run"
-    pid = _run_until_checkpoint_then_kill(_cmd(case_file, "--out", out, "--quiet"), out,
+    pid = _run_until_checkpoint_then_kill(_cmd(restart_case_file, "--out", out, "--quiet"), out,
                                           after=40)
     assert not (out / "metrics.json").exists()  # it really died mid-run
     # it left its lock file (the flock went with the process): a stale lock
     holder = runlock.parse_holder((out / runlock.LOCK_NAME).read_text())
     assert holder["pid"] == pid and holder["host"] == runlock.hostname()
     # `poresph run CASE --resume --out DIR` takes the stale lock over, with a warning
-    proc = subprocess.run(_cmd(case_file, "--resume", "--out", out, "--quiet"), env=_env(),
+    proc = subprocess.run(_cmd(restart_case_file, "--resume", "--out", out, "--quiet"), env=_env(),
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert_same_run(out, reference)
@@ -202,10 +166,10 @@ def test_kill_9_mid_run_resumes_and_matches(case_file, reference, tmp_path):
     assert not (out / runlock.LOCK_NAME).exists()  # released at the end
 
 
-def test_kill_during_checkpoint_write_resumes_and_matches(case_file, reference, tmp_path):
+def test_kill_during_checkpoint_write_resumes_and_matches(restart_case_file, reference, tmp_path):
     out = tmp_path / "run"
     # dies (exit 137) in its 3rd checkpoint write, between the temporary file and the rename
-    proc = subprocess.run(_cmd(case_file, "--out", out, "--quiet"),
+    proc = subprocess.run(_cmd(restart_case_file, "--out", out, "--quiet"),
                           env=_env(PORESPH_TEST_KILL_IN_CHECKPOINT="3"),
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 137, proc.stderr
@@ -223,10 +187,10 @@ def test_kill_during_checkpoint_write_resumes_and_matches(case_file, reference, 
     assert_same_run(out, reference)
 
 
-def test_sigterm_stops_after_the_step_with_an_exact_checkpoint(case_file, reference,
+def test_sigterm_stops_after_the_step_with_an_exact_checkpoint(restart_case_file, reference,
                                                                tmp_path):
     out = tmp_path / "run"
-    proc = subprocess.Popen(_cmd(case_file, "--out", out, "--quiet"), env=_env(),
+    proc = subprocess.Popen(_cmd(restart_case_file, "--out", out, "--quiet"), env=_env(),
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 120
@@ -294,7 +258,7 @@ def test_checkpoint_holds_the_state_needed_to_continue(reference):
         assert load_case_text(f["case_toml"][()].decode()).name == "tiny"
 
 
-def test_resume_refusals(case_file, reference, tmp_path, capsys):
+def test_resume_refusals(restart_case_file, reference, tmp_path, capsys):
     assert cli.main(["run", "--resume", str(tmp_path / "nothing")]) == 2
     assert "nothing to resume" in capsys.readouterr().err
     assert cli.main(["run", "--resume", str(reference), "--force"]) == 2
@@ -304,7 +268,7 @@ def test_resume_refusals(case_file, reference, tmp_path, capsys):
     assert "domain.length" in err and "Traceback" not in err
     assert cli.main(["run"]) == 2
     # an existing run folder without --force or --resume: refused, both named
-    assert cli.main(["run", str(case_file), "--out", str(reference)]) == 2
+    assert cli.main(["run", str(restart_case_file), "--out", str(reference)]) == 2
     err = capsys.readouterr().err
     assert "--resume" in err and "--force" in err
 
@@ -318,12 +282,12 @@ def _listing(out: Path) -> dict:
 
 
 def test_second_run_on_a_running_folder_is_refused_and_the_first_is_intact(
-        case_file, reference, tmp_path, capsys):
+        restart_case_file, reference, tmp_path, capsys):
     """While a run writes a folder, a second `run --resume` (another process), a new run,
     --force and `--resume DIR` are all refused with exit 2, naming the holder; the first
     run's outputs end equal to a lone run's."""
     out = tmp_path / "run"
-    proc = subprocess.Popen(_cmd(case_file, "--out", out, "--quiet"), env=_env(),
+    proc = subprocess.Popen(_cmd(restart_case_file, "--out", out, "--quiet"), env=_env(),
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 120
@@ -333,14 +297,14 @@ def test_second_run_on_a_running_folder_is_refused_and_the_first_is_intact(
         assert proc.poll() is None, f"the run ended too soon: {proc.stderr.read()}"
         proc.send_signal(signal.SIGSTOP)  # hold it mid-run, lock and all, while others try
         before = _listing(out)
-        second = subprocess.run(_cmd(case_file, "--out", out, "--resume"), env=_env(),
+        second = subprocess.run(_cmd(restart_case_file, "--out", out, "--resume"), env=_env(),
                                 capture_output=True, text=True, timeout=300)
         assert second.returncode == 2, second.stderr
         assert f"pid {proc.pid} on host {runlock.hostname()} (since " in second.stderr
         assert "in use by another PoreSPH run" in second.stderr
         assert "Traceback" not in second.stderr
-        for args in ([str(case_file), "--out", str(out)],
-                     [str(case_file), "--out", str(out), "--force"],
+        for args in ([str(restart_case_file), "--out", str(out)],
+                     [str(restart_case_file), "--out", str(out), "--force"],
                      ["--resume", str(out)]):
             assert cli.main(["run", *args, "--quiet"]) == 2, args
             err = capsys.readouterr().err
@@ -371,7 +335,7 @@ def _write_lock(folder: Path, pid: int, host: str | None = None) -> Path:
     return path
 
 
-def test_stale_lock_is_taken_over_with_a_warning(case_file, tmp_path, capsys):
+def test_stale_lock_is_taken_over_with_a_warning(restart_case_file, tmp_path, capsys):
     """A lock file left by a dead process on this host: a new run (the folder counts as
     empty), --force and --resume take it over with a warning and remove it at the end."""
     out = tmp_path / "run"
@@ -382,7 +346,7 @@ def test_stale_lock_is_taken_over_with_a_warning(case_file, tmp_path, capsys):
     for extra in ([], ["--force"], ["--resume"]):
         if extra:
             _write_lock(out, dead)
-        assert cli.main(["run", str(case_file), "--out", str(out), *short, *extra]) == 0
+        assert cli.main(["run", str(restart_case_file), "--out", str(out), *short, *extra]) == 0
         captured = capsys.readouterr()
         assert "warning: output folder" in captured.out, extra
         assert f"taking over a stale lock: the run that held it, pid {dead} on host " \
@@ -393,12 +357,12 @@ def test_stale_lock_is_taken_over_with_a_warning(case_file, tmp_path, capsys):
         assert json.loads((out / "metrics.json").read_text())["n_steps"] == 4
 
 
-def test_lock_of_another_host_is_not_taken_over(case_file, tmp_path, capsys):
+def test_lock_of_another_host_is_not_taken_over(restart_case_file, tmp_path, capsys):
     out = tmp_path / "run"
     out.mkdir()
     lock = _write_lock(out, 4242, host="some-other-node")
     for extra in ([], ["--force"], ["--resume"]):
-        assert cli.main(["run", str(case_file), "--out", str(out), *extra]) == 2
+        assert cli.main(["run", str(restart_case_file), "--out", str(out), *extra]) == 2
         err = capsys.readouterr().err
         assert "locked by a run on another host: pid 4242 on host some-other-node" in err
         assert f"remove {lock}" in err and "Traceback" not in err
@@ -452,9 +416,9 @@ def test_run_lock_file_replaced_between_open_and_flock(tmp_path, monkeypatch):
 # --- clean stops --------------------------------------------------------------------------
 
 
-def test_unstable_case_stops_with_message_and_readable_outputs(case_file, tmp_path, capsys):
+def test_unstable_case_stops_with_message_and_readable_outputs(restart_case_file, tmp_path, capsys):
     out = tmp_path / "run"
-    rc = cli.main(["run", str(case_file), "--out", str(out), "--quiet",
+    rc = cli.main(["run", str(restart_case_file), "--out", str(out), "--quiet",
                    "--set", "time.dt=1.0"])
     assert rc == 3
     err = capsys.readouterr().err
