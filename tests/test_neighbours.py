@@ -1,7 +1,6 @@
 """Cell linked list (cells of side 2h) against brute force, also with a Verlet skin."""
 
 import numpy as np
-import pytest
 from hypothesis import given, settings, strategies as st
 
 from poresph.numerics.neighbours import (NeighbourList, brute_force_neighbours,

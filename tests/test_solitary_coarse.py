@@ -1,13 +1,14 @@
 """A short solitary-wave run at coarse resolution (dr = d/10) against the Boussinesq
 solution (25): crest speed, height and profile within stated tolerances."""
 
-import json
 
 import numpy as np
 import pytest
 
 from poresph.case import load_case
 from poresph.runner import run_case
+
+pytestmark = pytest.mark.slow  # a coarse physics run of a shipped case: make test-fast skips it
 
 OVERRIDES = ["domain.length=3.0", "domain.particle_spacing=0.02", "wave.crest_x=0.8",
              "time.end=0.6", "time.dt=0.002", "output.frames=false", "output.plots=false",

@@ -654,7 +654,3 @@ def load_case(path: str | Path, overrides: list[str] | None = None) -> Case:
     except (OSError, UnicodeDecodeError) as exc:
         raise CaseError(f"{path}: cannot read the case file ({exc})") from None
     return load_case_text(text, str(path), overrides)
-
-
-def finite(value: float) -> bool:
-    return math.isfinite(value)

@@ -85,12 +85,6 @@ def first_bad_particle(x, y, u, v, p, n_fluid, n_rows, xmin, xmax, ymin, ymax):
     return -1, 0
 
 
-@njit(cache=True)
-def copy_prefix(src, dst, n):
-    for i in range(n):
-        dst[i] = src[i]
-
-
 @njit(cache=True, parallel=True)
 def keep_off_walls(x, y, u, v, pairs, n_fluid, n_fixed_rows, normal_x, normal_y, spacing,
                    gap, count):

@@ -22,7 +22,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from ..case import Advection, Case, Closure, PorousModel
 from ..geometry.zones import signed_distance
@@ -113,9 +113,6 @@ class PorousField:
             signed_distance(x, y, n, z.polygon, self._dist)
             _apply_zone(self._dist, n, self.width, self.sharp, z.porosity, z.alpha, z.beta,
                         porosity, self.alpha, self.beta)
-
-    def describe(self, nu: float, g: float) -> list[str]:
-        return describe_zones(self.zones, self.model, self.width, nu, g)
 
 
 def describe_zones(zones, model, width, nu, g) -> list[str]:

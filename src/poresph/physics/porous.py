@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit, prange
+from numba import njit
 
 REFERENCE_GRAIN = 0.010  # d0 of (18) [m]
 
