@@ -1,4 +1,5 @@
-# PoreSPH: `make run` runs the main case, `make test` the test suite.
+# PoreSPH: `make run` runs the main case, `make test` the test suite (`make test-fast`
+# without the tests marked slow).
 # Each creates .venv in the repository root when it is missing and installs the
 # package (pinned, wheel-only dependencies) into it.
 
@@ -9,7 +10,7 @@ STAMP := $(VENV)/.installed
 MAIN_CASE ?= cases/solitary_porous.toml
 export OPENBLAS_NUM_THREADS ?= 1
 
-.PHONY: run test venv bench clean
+.PHONY: run test test-fast venv bench clean
 
 venv: $(STAMP)
 
@@ -23,6 +24,10 @@ run: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+
+# the suite without the tests marked slow (coarse case runs, killed subprocesses): < 2 min
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -q -m "not slow"
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_scaling.py

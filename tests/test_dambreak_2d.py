@@ -7,6 +7,8 @@ import pytest
 from poresph.case import load_case
 from poresph.runner import run_case
 
+pytestmark = pytest.mark.slow  # a coarse physics run of a shipped case: make test-fast skips it
+
 COARSE = ["domain.particle_spacing=0.1", "time.end=0.7", "output.checkpoint_interval=0"]
 
 

@@ -2,11 +2,12 @@
 the free surface against the measured one, and pore-velocity advection against the
 Darcy-velocity advection it replaces (the water must get into the dam)."""
 
-import numpy as np
 import pytest
 
 from poresph.case import load_case
 from poresph.runner import run_case
+
+pytestmark = pytest.mark.slow  # a coarse physics run of a shipped case: make test-fast skips it
 
 COARSE = ["domain.particle_spacing=0.01", "time.end=0.75", "output.frames=false",
           "output.plots=false", "output.checkpoint_interval=0"]

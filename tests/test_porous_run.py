@@ -14,6 +14,8 @@ from poresph.physics.theory import damped_height_ratio
 from poresph.runner import run_case
 from poresph.validate import porous_bed, read_csv
 
+pytestmark = pytest.mark.slow  # a coarse physics run of a shipped case: make test-fast skips it
+
 COARSE = ["domain.length=3.0", "domain.particle_spacing=0.02", "wave.crest_x=0.8",
           "time.end=0.6", "time.dt=0.002", "output.interval=0.05", "output.plots=false",
           "output.comparison_times=[0.3, 0.6]", "output.checkpoint_interval=0",

@@ -7,7 +7,6 @@ All runs use the tiny tank (tests/tiny_cases.py RESTART) for at most 120 steps.
 
 from __future__ import annotations
 
-import io
 import json
 import math
 import os
@@ -147,6 +146,7 @@ def _run_until_checkpoint_then_kill(cmd, out: Path, after: int) -> None:
     return proc.pid
 
 
+@pytest.mark.slow  # a subprocess run killed or stopped, then resumed
 def test_kill_9_mid_run_resumes_and_matches(restart_case_file, reference, tmp_path):
     out = tmp_path / "run"
     pid = _run_until_checkpoint_then_kill(_cmd(restart_case_file, "--out", out, "--quiet"), out,
@@ -166,6 +166,7 @@ def test_kill_9_mid_run_resumes_and_matches(restart_case_file, reference, tmp_pa
     assert not (out / runlock.LOCK_NAME).exists()  # released at the end
 
 
+@pytest.mark.slow  # a subprocess run killed or stopped, then resumed
 def test_kill_during_checkpoint_write_resumes_and_matches(restart_case_file, reference, tmp_path):
     out = tmp_path / "run"
     # dies (exit 137) in its 3rd checkpoint write, between the temporary file and the rename
@@ -187,6 +188,7 @@ def test_kill_during_checkpoint_write_resumes_and_matches(restart_case_file, ref
     assert_same_run(out, reference)
 
 
+@pytest.mark.slow  # a subprocess run killed or stopped, then resumed
 def test_sigterm_stops_after_the_step_with_an_exact_checkpoint(restart_case_file, reference,
                                                                tmp_path):
     out = tmp_path / "run"
@@ -281,6 +283,7 @@ def _listing(out: Path) -> dict:
             for p in sorted(out.rglob("*")) if p.is_file()}
 
 
+@pytest.mark.slow  # a subprocess run killed or stopped, then resumed
 def test_second_run_on_a_running_folder_is_refused_and_the_first_is_intact(
         restart_case_file, reference, tmp_path, capsys):
     """While a run writes a folder, a second `run --resume` (another process), a new run,
@@ -786,6 +789,7 @@ def _tomlable(obj):
     return obj
 
 
+@pytest.mark.slow  # 300 random documents
 @settings(max_examples=300, deadline=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
 @given(text=_document(), overrides=st.lists(_override(), max_size=3))

@@ -30,6 +30,7 @@ def test_darcy_forchheimer_flux_solves_the_steady_momentum_balance():
     assert q == pytest.approx(porous.hydraulic_conductivity(k, nu, G) * 0.01)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("gradient, forchheimer_at_least", [(0.1, 0.25), (0.4, 0.45)])
 def test_seepage_flux_matches_darcy_forchheimer(gradient, forchheimer_at_least, tmp_path):
     case = load_case("cases/seepage_column.toml",

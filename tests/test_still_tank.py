@@ -101,6 +101,7 @@ def test_still_rigid_tank_stays_still_for_two_seconds(rigid):
     assert abs(f["surface_offset"]) < 0.02
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model", ["paper", "volume_averaged"])
 def test_still_porous_tank_stays_still_for_two_seconds(model):
     f = still_figures(*run_still(POROUS.format(end=2.0, model=model)))
