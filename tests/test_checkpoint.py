@@ -1,6 +1,8 @@
 """Checkpoints hold the state they list (checkpoint.py), and a Simulation restored from
 one continues bit for bit: for each numerics variant, courant steps included (the
-Courant rule's least speed is state, from the depth at t = 0)."""
+Courant rule's least speed is state, from the depth at t = 0: rebuilt from the
+checkpoint's depth it changed the step, which landing on the output times hides in
+most steps but not all)."""
 
 from __future__ import annotations
 
@@ -42,9 +44,11 @@ VARIANTS = {
 
 
 def _advance(sim: Simulation, steps: int) -> None:
+    """``steps`` steps as Simulation.run makes them (landing on the output times)."""
     targets = sim.output_times()
     for _ in range(steps):
-        k, _ = sim.output_index(targets)
+        k, now = sim.output_index(targets)
+        k += now  # run() writes that output before the step
         sim.step(targets[k] if k < len(targets) else None)
 
 
@@ -75,6 +79,9 @@ def test_restored_simulation_continues_bit_for_bit(name, tmp_path):
     assert set(snap.simulation) == set(ckpt.SIMULATION_ARRAYS)
     b = Simulation(a.case, ckpt.particles_from(snap))
     assert ckpt.restore(b, snap) == []
+    # the Courant step itself (not split to land on an output time, which would mostly
+    # hide a different least speed)
+    assert a.choose_dt() == b.choose_dt()
     _advance(a, 12)
     _advance(b, 12)
     assert a.t == b.t and a.step_count == b.step_count and a.dt == b.dt

@@ -93,33 +93,37 @@ def reference(restart_case_file, tmp_path_factory):
 # --- restart ------------------------------------------------------------------------------
 
 
-def test_restart_after_ctrl_c_equals_uninterrupted_run(tmp_path, monkeypatch):
-    """In-process: Ctrl-C at step 35 stops after that step with an exact checkpoint
-    (exit path 130); --resume then ends bit-identical to an uninterrupted run."""
-    case = load_case_text(TINY, overrides=["sph.shifting=1.0"])
+@pytest.mark.parametrize("stepping", ["fixed", "courant"])
+def test_restart_after_ctrl_c_equals_uninterrupted_run(stepping, tmp_path, monkeypatch):
+    """In-process: Ctrl-C at step 35 (of 120; courant: half-way) stops after that step
+    with an exact checkpoint (exit path 130); --resume then ends bit-identical to an
+    uninterrupted run, also with courant steps."""
+    case = load_case_text(TINY, overrides=["sph.shifting=1.0", f'time.stepping="{stepping}"'])
     ref = tmp_path / "ref"
-    runner.run_case(case, ref, quiet=True)
+    steps = runner.run_case(case, ref, quiet=True)["n_steps"]
+    at = 35 if stepping == "fixed" else steps // 2
 
     original = runner.Progress.__call__
 
-    def ctrl_c_at_35(self, sim):
+    def ctrl_c_at(self, sim):
         original(self, sim)
-        if sim.step_count == 35:
+        if sim.step_count == at:
             os.kill(os.getpid(), signal.SIGINT)
 
     out = tmp_path / "out"
-    monkeypatch.setattr(runner.Progress, "__call__", ctrl_c_at_35)
+    monkeypatch.setattr(runner.Progress, "__call__", ctrl_c_at)
     with pytest.raises(KeyboardInterrupt) as info:
         runner.run_case(case, out, quiet=True)
     monkeypatch.setattr(runner.Progress, "__call__", original)
-    assert info.value.checkpoint.name == "step_000000035.h5"
+    assert info.value.checkpoint.name == f"step_{at:09d}.h5"
     metrics = json.loads((out / "metrics.json").read_text())
-    assert metrics["stopped"] == "interrupted by the user" and metrics["n_steps"] == 35
-    assert read_csv(out / "crest.csv")["t"][-1] == pytest.approx(0.03)  # outputs so far
+    assert metrics["stopped"] == "interrupted by the user" and metrics["n_steps"] == at
+    if stepping == "fixed":
+        assert read_csv(out / "crest.csv")["t"][-1] == pytest.approx(0.03)  # outputs so far
 
     resumed = runner.run_case(None, out, quiet=True, resume=True)
     assert resumed["resumes"] == 1 and resumed["stopped"] is None
-    assert resumed["n_steps"] == 120
+    assert resumed["n_steps"] == steps and (stepping != "fixed" or steps == 120)
     assert_same_run(out, ref)
     assert "resuming case 'tiny'" in (out / "log.txt").read_text()
     assert len(ckpt.list_checkpoints(out)) == ckpt.KEEP

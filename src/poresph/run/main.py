@@ -66,6 +66,8 @@ def run_case(case: Case | None, out_dir: str | Path, force: bool = False, quiet:
 
 def _run_locked(case, out_dir: Path, force: bool, quiet: bool, stream, resume: bool,
                 overrides, lock_notes: list[str]) -> dict:
+    """Prepare the folder (emptied, or its checkpoint read and the case compared with
+    it), case.toml and the log; then ``_run``."""
     snap, notes, diffs = None, [], []
     if resume:
         snap, notes = ckpt.latest(out_dir)
