@@ -19,6 +19,7 @@ import time
 from contextlib import contextmanager
 from pathlib import Path
 
+from .. import __version__
 from .. import checkpoint as ckpt
 from ..case import Case, CaseError, load_case_text
 from ..output.vtu import FRAME_DIR, PVD_NAME, pvd_text
@@ -264,7 +265,6 @@ def restore_simulation(sim, case: Case, snap: ckpt.Snapshot, out_dir: Path, log,
     output files cut back to it."""
     for note in ckpt.restore(sim, snap, solver_state=same_numerics):
         log.warning(note)
-    from .. import __version__
     log.info("PoreSPH %s: resuming case %r in %s from %s (%s): t = %.6g s, step %d",
              __version__, case.name, out_dir, snap.path.relative_to(out_dir), snap.reason,
              snap.t, snap.step_count)
