@@ -19,19 +19,24 @@ particles (above the water) hold no water and are left out, so their L_i is that
 the water alone. Where the support holds too few particles for L_i to be well
 conditioned (a splash), the uncorrected sum is used (L_i = I).
 
-The gain of L_i is capped at the particles inside the free surface (those with a
-pressure equation of their own): M_i's eigenvalues are floored at 1/1.2. There the
-support is nearly complete (M_i ~ 0.96 I on a lattice) and a small eigenvalue means a
-disordered neighbourhood, not a cut support; correcting it in full made the approximate
+The gain of L_i (its largest eigenvalue) is capped: at 1.1 at the particles inside the
+free surface (those with a pressure equation of their own), at 2.5 at the free-surface
+particles; M_i's eigenvalues are floored at 1/gain. Inside the water the support is
+nearly complete (M_i ~ 0.96 I on a lattice) and a small eigenvalue means a disordered
+neighbourhood, not a cut support; correcting it in full made the approximate
 projection non-contracting. Projecting the same velocity field again and again at a
 frozen configuration of the dam break's surge (t = 0.25 s, dr = 0.03 m), the change
 from one projection to the next grew by 5-7 % a projection at an interior particle
 beside the tip (L_i's gain 1.66) with the full correction, and fell by 20-25 % a
 projection with the gain capped at 1.2 (at 1.5 it still grew): an unstable mode that a
 time step applies once a step, and the dam break went unstable after its impact on the
-wall. The free-surface particles keep the full correction (their gradient sets the
-surface's acceleration; a half support has M ~ 0.5 I). Capping at 1.2 changed the
-solitary wave's errors by less than 0.3 % of themselves (docs/numerics.md).
+wall. The free-surface particles keep the correction of a half support (their gradient
+sets the surface's acceleration) but not the larger gains of thin sheets and corners.
+Measured on dambreak_2d to 2.5 s (dr = 0.03 m, `poresph run`): uncapped, unstable at
+0.7 s; interior gain 1.2, surface uncapped: 5 % of the water thrown out by 1.79 s (a
+stop); 1.2 / 2.5 and 1.1 / uncapped: through to 2.5 s, 1.2 % and 1.0 % lost; 1.1 / 2.5
+(kept): 0.86 % lost. The solitary wave (dr = 0.01 m): amplitude error 0.0135 -> 0.0124,
+position error 8.3 -> 9.5 mm (docs/numerics.md).
 
 Notation: r_ij = r_i - r_j, grad_i W_ij = r_ij F(r_ij) with F = (1/r) dW/dr
 (physics/kernels.py). ``pos`` is the tuple (x, y); ``pairs`` the CSR neighbour lists
@@ -49,9 +54,12 @@ from ..physics.kernels import kernel_gradient_factor, kernel_value
 
 # det(M_i) below this (the identity has 1, a half support ~0.25) means a splash: no correction
 MIN_DETERMINANT = 0.02
-# The largest gain of L_i at the particles with a pressure equation of their own (the
-# water inside the free surface): the eigenvalues of M_i are floored at 1/MAX_INTERIOR_GAIN
-MAX_INTERIOR_GAIN = 1.2
+# The largest gain of L_i (module docstring): M_i's eigenvalues are floored at 1/gain.
+# Inside the free surface (the particles with a pressure equation of their own):
+MAX_INTERIOR_GAIN = 1.1
+# At the free-surface particles (a half support has M ~ 0.5 I, a gain of 2; thinner
+# sheets and corners more):
+MAX_SURFACE_GAIN = 2.5
 
 
 @njit(cache=True, inline="always")
@@ -118,10 +126,9 @@ def correction_matrices(pos, pairs, vol, n_fluid, dry, h, kernel, lxx, lxy, lyy,
             myy -= vf * dy * dy
             cx += vf * dx
             cy += vf * dy
-        # the surface particles (Dirichlet rows) keep the full correction; the unknowns'
-        # gain is capped (module docstring)
+        # the gain is capped, less at the surface particles than inside (module docstring)
         lxx[i], lxy[i], lyy[i] = _inverse(mxx, mxy, myy,
-                                          0.0 if dry[i] else MAX_INTERIOR_GAIN)
+                                          MAX_SURFACE_GAIN if dry[i] else MAX_INTERIOR_GAIN)
         det = mxx * myy - mxy * mxy
         corrected[i] = det > MIN_DETERMINANT and mxx > 0.0
         gcx[i] = cx
@@ -259,7 +266,8 @@ def wall_velocities(pos, pairs, u, v, n_fluid, n, dry, normal, wall_of_dummy, sp
     out by letting that row sink into the floor (interior particles held by the
     collision step by the hundreds). Mirroring the Shepard average (-u~ . n) instead
     doubled the wall's push (the dam break's pressure swung from 0 to 1e5 Pa every other
-    step). Where the water near the wall is one row only (no slope to fit), u_n = 0.
+    step). Where the water near the wall is one row only (no slope to fit), u_n ~ 0: the
+    variance of d in the fit is floored at (dr/4)^2.
     A dummy takes the slope of the wall particle it stands behind. The fluid part of
     (ue, ve) is u, v; dry particles get 0."""
     x, y = pos
@@ -304,8 +312,8 @@ def wall_velocities(pos, pairs, u, v, n_fluid, n, dry, normal, wall_of_dummy, sp
             un = su * nx + sv * ny
             ue[i] = su - un * nx
             ve[i] = sv - un * ny
-            var = s2 / sw - (s1 / sw) ** 2
-            if i < n_rows and var > (0.25 * spacing) ** 2:
+            if i < n_rows:  # (a floor on the variance keeps it continuous in the data)
+                var = max(s2 / sw - (s1 / sw) ** 2, (0.25 * spacing) ** 2)
                 slope[i] = (t1 / sw - un * s1 / sw) / var
     for i in prange(n_fluid, n):
         if dry[i]:
