@@ -136,7 +136,7 @@ def test_pore_advection_lattice_has_the_reference_density():
     h = case.smoothing_length
     ptr, idx = cell_list_neighbours(P.x, P.y, 2 * h, P.n_rows)
     rho, rho_b = np.empty(P.n), np.empty(P.n)
-    density_summation(P.x, P.y, P.mass, P.n_rows, P.n_fluid, ptr, idx, h,
+    density_summation(P.x, P.y, P.mass, P.n_rows, P.n_fluid, (ptr, idx), h,
                       case.sph.kernel.code, rho, rho_b)
     x, y = P.x[:P.n_fluid], P.y[:P.n_fluid]
     deep_bed = (x > 0.3) & (x < 0.7) & (y > 0.05) & (y < 0.15)
@@ -147,3 +147,33 @@ def test_pore_advection_lattice_has_the_reference_density():
     assert np.median(rho[:P.n_fluid][water]) == pytest.approx(1000.0, rel=0.01)
     with pytest.raises(CaseError, match="advection"):
         load_case_text(BED.format(model="paper"), overrides=['porous.advection="pore"'])
+
+
+def test_closure_table_drives_the_schema_and_the_drag():
+    """Each closure of physics/closures.py is a schema value, its required keys are
+    Material keys and are enforced, and its function gives the drag that the zone uses."""
+    from poresph.case import Closure, Material
+    from poresph.numerics.porous_field import zone_materials
+    from poresph.physics.closures import CLOSURES
+    from poresph.case import load_case
+
+    assert {c.value for c in Closure} == set(CLOSURES)
+    sample = {"grain_diameter": 0.0055, "permeability": 1e-8, "friction": 0.5, "a": 500.0,
+              "b": 2.0}
+    for name, rule in CLOSURES.items():
+        assert set(rule.required) <= set(Material.model_fields), name
+        material = Material(closure=name, porosity=0.4,
+                            **{k: sample[k] for k in rule.required})
+        c = rule.coefficients(material, 1e-6, True)
+        assert c.alpha > 0 and c.beta >= 0 and c.permeability > 0, name
+        for key in rule.required:  # each required key is enforced
+            with pytest.raises(ValueError, match=key):
+                Material(closure=name, porosity=0.4,
+                         **{k: sample[k] for k in rule.required if k != key})
+    # the zone's drag is the table's: the paper's case, (18)-(19) with (17)
+    case = load_case("cases/solitary_porous.toml")
+    zone = zone_materials(case)[0]
+    m = case.porous.zones[0].material
+    c = CLOSURES["huang_van_gent"].coefficients(m, case.fluid.viscosity / case.fluid.density,
+                                                False)
+    assert (zone.alpha, zone.beta, zone.permeability) == (c.alpha, c.beta, c.permeability)

@@ -19,6 +19,7 @@ from typing import Annotated, Any, Literal
 import tomli_w
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from .physics.closures import CLOSURES
 from .physics.kernels import Kernel
 
 
@@ -245,16 +246,16 @@ class Advection(enum.Enum):
     PORE = "pore"  # volume_averaged only: particles move with u/n, sparser in the medium
 
 
-class Closure(enum.Enum):
-    HUANG_VAN_GENT = "huang_van_gent"  # k_p from (18), c_f from (19): porosity, grain_diameter
-    DIRECT = "direct"  # permeability and friction given
-    OLAFLOW = "olaflow"  # Engelund / Van Gent a, b, c, D50, porosity, KC
+# the closures' names, from their table (physics/closures.py: each entry names the keys
+# it needs); Closure.HUANG_VAN_GENT.value == "huang_van_gent" and so on
+Closure = enum.Enum("Closure", {name.upper(): name for name in CLOSURES})
 
 
 class Material(_Section):
     """A porous material; the closure says which keys are used (physics/porous.py)."""
 
-    closure: Closure = Field(Closure.HUANG_VAN_GENT, description="huang_van_gent, direct or olaflow")
+    closure: Closure = Field(Closure.HUANG_VAN_GENT, description="; ".join(
+        f"{name}: {rule.summary}" for name, rule in CLOSURES.items()))
     porosity: float = Field(gt=0, le=1, description="porosity n_w, in (0, 1] [-]")
     grain_diameter: float | None = Field(None, gt=0, description="grain diameter d (D50 for olaflow) [m]")
     permeability: float | None = Field(None, gt=0, description="intrinsic permeability k_p, closure direct [m2]")
@@ -266,14 +267,12 @@ class Material(_Section):
 
     @model_validator(mode="after")
     def _keys(self):
-        need = {Closure.HUANG_VAN_GENT: ("grain_diameter",),
-                Closure.DIRECT: ("permeability", "friction"),
-                Closure.OLAFLOW: ("a", "b", "grain_diameter")}[self.closure]
-        for key in need:
+        rule = CLOSURES[self.closure.value]
+        for key in rule.required:
             if getattr(self, key) is None:
                 raise ValueError(f"{key}: required by closure = \"{self.closure.value}\"; "
                                  f"give it, or choose another closure")
-        if self.porosity >= 1.0 and self.closure is not Closure.DIRECT:
+        if self.porosity >= 1.0 and not rule.allows_no_skeleton:
             raise ValueError("porosity: 1 means no skeleton; use a value in (0, 1)")
         return self
 

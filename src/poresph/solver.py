@@ -264,7 +264,7 @@ class Simulation:
         if self.porous is not None:
             self._porosity_fields()
         fluid.viscous_acceleration(P.x, P.y, P.u, P.v, P.mass, self.rho_ref,
-                                   self.case.fluid.viscosity, nf, *self.pairs, self.h,
+                                   self.case.fluid.viscosity, nf, self.pairs, self.h,
                                    self.kernel, self.ax, self.ay)
         integrate.predictor(P.x, P.y, P.u, P.v, self.ax, self.ay, dt, nf, self.us, self.vs,
                             self.xs, self.ys)
@@ -283,7 +283,7 @@ class Simulation:
                 if z.top is None:
                     continue
                 y_top, x0, x1 = z.top
-                match_interface_velocity(P.x, P.y, self.us, self.vs, nf, *self.pairs, y_top,
+                match_interface_velocity(P.x, P.y, self.us, self.vs, nf, self.pairs, y_top,
                                          x0, x1, z.porosity, pf.width, self.dr,
                                          self._partner_tmp)
                 np.maximum(pf.partner, self._partner_tmp, out=pf.partner)
@@ -295,7 +295,7 @@ class Simulation:
         particle (unknown, Dirichlet, excluded) and the Dirichlet values."""
         P, nf = self.P, self.P.n_fluid
         pos, pairs = (self.xs, self.ys), self.pairs
-        fluid.density_summation(self.xs, self.ys, P.mass, self.n_unknowns, nf, *pairs, self.h,
+        fluid.density_summation(self.xs, self.ys, P.mass, self.n_unknowns, nf, pairs, self.h,
                                 self.kernel, self.rho_star, self.rho_fixed)
         self._detect(pos, pairs)
         self._dry_walls(pos, pairs)
@@ -391,7 +391,7 @@ class Simulation:
         b, rho0 = self.body, self.rho0
         if self.porous is not None and self.porous.sharp:
             match_interface_pressure(self.xs, self.ys, self.vs, self.piezo, P.mass,
-                                     self.rho_ref, self.case.fluid.viscosity, nf, *self.pairs,
+                                     self.rho_ref, self.case.fluid.viscosity, nf, self.pairs,
                                      self.h, self.kernel, self.porous.partner, P.surface)
         np.multiply(self.xs, rho0 * b[0], out=P.p)
         P.p += rho0 * b[1] * self.ys
@@ -447,7 +447,7 @@ class Simulation:
 
     def _gradient_difference(self, pos, pairs) -> None:
         P = self.P
-        fluid.pressure_gradient(*pos, self.piezo, P.mass, self.rho_ref, 1.0, P.n_fluid, *pairs,
+        fluid.pressure_gradient(*pos, self.piezo, P.mass, self.rho_ref, 1.0, P.n_fluid, pairs,
                                 self.h, self.kernel, fluid.GRADIENT_DIFFERENCE, P.surface,
                                 self.gx, self.gy)
 
@@ -455,7 +455,7 @@ class Simulation:
         """Shao & Lo's symmetric form works on p (not zero-order consistent: on P's
         constant it would give a force); grad P / rho = grad p / rho - b."""
         P, nf = self.P, self.P.n_fluid
-        fluid.pressure_gradient(*pos, P.p, P.mass, self.rho_star, 1.0, nf, *pairs, self.h,
+        fluid.pressure_gradient(*pos, P.p, P.mass, self.rho_star, 1.0, nf, pairs, self.h,
                                 self.kernel, fluid.GRADIENT_SYMMETRIC, P.surface, self.gx,
                                 self.gy)
         self.gx[:nf] = self.gx[:nf] * self.rho0 - self.rho0 * self.body[0]

@@ -24,9 +24,10 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ..case import Advection, Case, Closure, PorousModel
+from ..case import Advection, Case, PorousModel
 from ..geometry.zones import signed_distance
 from ..physics import porous
+from ..physics.closures import CLOSURES
 from ..physics.kernels import kernel_gradient_factor, lattice_kernel_sum
 
 
@@ -51,21 +52,10 @@ def zone_materials(case: Case, consistent: bool | None = None) -> list[ZoneMater
     out = []
     for zone in case.porous.zones:
         m = zone.material
-        n = m.porosity
-        friction = None
-        if m.closure is Closure.OLAFLOW:
-            alpha, beta = porous.olaflow_drag(m.a, m.b, m.kc, m.grain_diameter, n, nu)
-            k = porous.equivalent_permeability(alpha, n, nu)
-        else:
-            if m.closure is Closure.HUANG_VAN_GENT:
-                k = porous.permeability_huang(m.grain_diameter, n)  # (18)
-                friction = porous.friction_van_gent(m.grain_diameter, n, k)  # (19)
-            else:
-                k, friction = m.permeability, m.friction
-            drag = porous.volume_averaged_drag if consistent else porous.paper_drag
-            alpha, beta = drag(n, k, friction, nu)
+        c = CLOSURES[m.closure.value].coefficients(m, nu, consistent)
         top = (zone.y[1], zone.x[0], zone.x[1]) if zone.x is not None else None
-        out.append(ZoneMaterial(zone.name, zone.polygon(), n, alpha, beta, k, friction, top))
+        out.append(ZoneMaterial(zone.name, zone.polygon(), m.porosity, c.alpha, c.beta,
+                                c.permeability, c.friction, top))
     return out
 
 
@@ -126,12 +116,13 @@ def describe_zones(zones, model, width, nu, g) -> list[str]:
 
 
 @njit(cache=True)
-def match_interface_velocity(x, y, us, vs, n_fluid, ptr, idx, top, x0, x1, n_w, width, dr,
+def match_interface_velocity(x, y, us, vs, n_fluid, pairs, top, x0, x1, n_w, width, dr,
                              partner):
     """(22)-(23) at a horizontal interface y = top over [x0, x1]: a water particle in
     [top, top + B/2) takes u = n_w u_j of its equivalent particle j, the nearest porous
     particle in [top - B/2, top) inside the rectangle of height B below it and half-width
     dr/4. partner[i] = j, or -1 where there is none."""
+    ptr, idx = pairs
     half = 0.5 * width
     for i in range(n_fluid):
         partner[i] = -1
@@ -173,9 +164,10 @@ def _dvdy(i, x, y, v, mass, rho, ptr, idx, h, kernel):
 
 
 @njit(cache=True)
-def match_interface_pressure(x, y, v, p, mass, rho, mu, n_fluid, ptr, idx, h, kernel, partner,
+def match_interface_pressure(x, y, v, p, mass, rho, mu, n_fluid, pairs, h, kernel, partner,
                              surface):
     """(24): p_w = p_p + 2 mu (dv_w/dy - dv_p/dy) for each matched water particle."""
+    ptr, idx = pairs
     for i in range(n_fluid):
         j = partner[i]
         if j < 0 or surface[i]:

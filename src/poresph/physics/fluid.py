@@ -19,12 +19,13 @@ ETA_FACTOR = 0.1  # docs/method.md (9): eta = 0.1 h
 
 
 @njit(cache=True, parallel=True)
-def density_summation(x, y, mass, n_rows, n_fluid, ptr, idx, h, kernel, rho, rho_fixed):
+def density_summation(x, y, mass, n_rows, n_fluid, pairs, h, kernel, rho, rho_fixed):
     """docs/method.md (5): rho_i = sum_j m_j W_ij (self term included), for rows < n_rows.
 
     ``rho_fixed`` receives the part of the sum due to the fixed (wall and dummy)
     particles j >= n_fluid, which the free-surface rule needs.
     """
+    ptr, idx = pairs
     w0 = kernel_value(0.0, h, kernel)
     for i in prange(n_rows):
         s = 0.0
@@ -46,7 +47,7 @@ def density_summation(x, y, mass, n_rows, n_fluid, ptr, idx, h, kernel, rho, rho
 
 
 @njit(cache=True, parallel=True)
-def viscous_acceleration(x, y, u, v, mass, rho, mu, n_fluid, ptr, idx, h, kernel, ax, ay):
+def viscous_acceleration(x, y, u, v, mass, rho, mu, n_fluid, pairs, h, kernel, ax, ay):
     """docs/method.md (9), Morris et al. 1997 / Lo & Shao 2002 laminar viscosity.
 
     (nu lap u)_i = sum_j 4 m_j (mu_i + mu_j) (r_ij . grad_i W_ij)
@@ -54,6 +55,7 @@ def viscous_acceleration(x, y, u, v, mass, rho, mu, n_fluid, ptr, idx, h, kernel
     with one dynamic viscosity mu for all particles (walls at rest give no-slip).
     Written into (ax, ay) for the fluid rows.
     """
+    ptr, idx = pairs
     eta2 = (ETA_FACTOR * h) ** 2
     for i in prange(n_fluid):
         sx = 0.0
@@ -110,7 +112,7 @@ GRADIENT_CORRECTED = 2
 
 
 @njit(cache=True, parallel=True)
-def pressure_gradient(x, y, p, mass, rho, rho0, n_fluid, ptr, idx, h, kernel, form, surface,
+def pressure_gradient(x, y, p, mass, rho, rho0, n_fluid, pairs, h, kernel, form, surface,
                       gx, gy):
     """(1/rho) grad p_i at the fluid rows, the term of the corrector (10).
 
@@ -125,6 +127,7 @@ def pressure_gradient(x, y, p, mass, rho, rho0, n_fluid, ptr, idx, h, kernel, fo
     They leave out dry wall and dummy particles (fixed, at the free surface): no water is
     there, and their p = 0 is not a pressure of the water.
     """
+    ptr, idx = pairs
     for i in prange(n_fluid):
         sx = 0.0
         sy = 0.0

@@ -54,10 +54,10 @@ def summary(log, case: Case, P, out_dir: Path) -> None:
         for line in describe_zones(zone_materials(case), case.porous.model, width, nu,
                                    case.fluid.gravity):
             log.info(line)
+        from ..physics.closures import CLOSURES
         for zone in case.porous.zones:
-            if zone.material.closure.value == "olaflow" and zone.material.c > 0:
-                log.warning("porous zone %r: olaFlow added-mass coefficient c = %g is not "
-                            "modelled", zone.name, zone.material.c)
+            for note in CLOSURES[zone.material.closure.value].notes(zone.material):
+                log.warning("porous zone %r: %s", zone.name, note)
     from ..numerics.outflow import domain_limits
     lim = domain_limits(case)
     log.info("domain: water beyond x in [%g, %g] m, y in [%g, %g] m leaves it (removed, "
