@@ -50,7 +50,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..physics.kernels import kernel_gradient_factor, kernel_value
+from ..physics.kernels import SUPPORT_RADIUS, kernel_gradient_factor, kernel_value
 
 # det(M_i) below this (the identity has 1, a half support ~0.25) means a splash: no correction
 MIN_DETERMINANT = 0.02
@@ -266,8 +266,10 @@ def wall_velocities(pos, pairs, u, v, n_fluid, n, dry, normal, wall_of_dummy, sp
     out by letting that row sink into the floor (interior particles held by the
     collision step by the hundreds). Mirroring the Shepard average (-u~ . n) instead
     doubled the wall's push (the dam break's pressure swung from 0 to 1e5 Pa every other
-    step). Where the water near the wall is one row only (no slope to fit), u_n ~ 0: the
-    variance of d in the fit is floored at (dr/4)^2.
+    step). The fit weighs the water by (1 - (r/2h)^2)^2, wider than W (which gives the
+    second row 3 % of the weight: a fit on it, with its variance floored at (dr/4)^2,
+    gave the walls only 0.36 of the continuation). Where the water near the wall is one
+    row only (no slope to fit), u_n ~ 0: the variance of d is floored at (dr/10)^2.
     A dummy takes the slope of the wall particle it stands behind. The fluid part of
     (ue, ve) is u, v; dry particles get 0."""
     x, y = pos
@@ -289,8 +291,10 @@ def wall_velocities(pos, pairs, u, v, n_fluid, n, dry, normal, wall_of_dummy, sp
         sw = 0.0
         su = 0.0
         sv = 0.0
-        s1 = 0.0
-        s2 = 0.0
+        f0 = 0.0
+        f1 = 0.0
+        f2 = 0.0
+        fu = 0.0
         t1 = 0.0
         for k in range(ptr[i], ptr[i + 1]):
             j = idx[k]
@@ -298,23 +302,33 @@ def wall_velocities(pos, pairs, u, v, n_fluid, n, dry, normal, wall_of_dummy, sp
                 continue
             dx = x[j] - x[i]
             dy = y[j] - y[i]
-            wgt = kernel_value(math.sqrt(dx * dx + dy * dy), h, kernel)
-            d = dx * nx + dy * ny
+            r = math.sqrt(dx * dx + dy * dy)
+            wgt = kernel_value(r, h, kernel)
             sw += wgt
             su += wgt * u[j]
             sv += wgt * v[j]
-            s1 += wgt * d
-            s2 += wgt * d * d
-            t1 += wgt * (u[j] * nx + v[j] * ny) * d
+            # the fit's weight: smooth, but wider than W (W gives the second row of water
+            # 3 % of the weight, too little to fit a slope on)
+            q = r / (SUPPORT_RADIUS * h)
+            fw = (1.0 - q * q) ** 2 if q < 1.0 else 0.0
+            d = dx * nx + dy * ny
+            f0 += fw
+            f1 += fw * d
+            f2 += fw * d * d
+            fu += fw * (u[j] * nx + v[j] * ny)
+            t1 += fw * (u[j] * nx + v[j] * ny) * d
         if sw > 0.0:
             su /= sw
             sv /= sw
             un = su * nx + sv * ny
             ue[i] = su - un * nx
             ve[i] = sv - un * ny
-            if i < n_rows:  # (a floor on the variance keeps it continuous in the data)
-                var = max(s2 / sw - (s1 / sw) ** 2, (0.25 * spacing) ** 2)
-                slope[i] = (t1 / sw - un * s1 / sw) / var
+            if i < n_rows and f0 > 0.0:
+                # (a floor on the variance keeps the slope continuous in the data and
+                # small where the water near the wall is one row only)
+                mean_d = f1 / f0
+                var = max(f2 / f0 - mean_d * mean_d, (0.1 * spacing) ** 2)
+                slope[i] = (t1 / f0 - (fu / f0) * mean_d) / var
     for i in prange(n_fluid, n):
         if dry[i]:
             continue
