@@ -4,6 +4,7 @@
     poresph run CASE --resume [--out DIR] [--set KEY=VALUE ...]
     poresph run --resume DIR [--set KEY=VALUE ...]
     poresph keys [--markdown]
+    poresph sweep SWEEP [--out DIR] [--scheduler ADDRESS] [--workers N] [--set KEY=VALUE ...]
 
 Exit status: 0 done; 2 unusable case file, override, output folder (also one that
 another run is writing: runlock.py) or checkpoint (a message, no traceback); 3 the
@@ -11,6 +12,10 @@ simulation stopped (it went unstable, a particle passed through a wall, or more 
 left the domain than outflow.max_lost_fraction; outputs and the last good state kept);
 130 interrupted with Ctrl-C, 143 terminated by SIGTERM (outputs and a checkpoint kept;
 continue with --resume).
+
+poresph sweep (study.py): 0 every point done; 2 an unusable sweep file or point (nothing
+has run); 3 some points stopped or failed (the others done, all in sweep.csv); 130
+interrupted with Ctrl-C (finished points kept; the same command continues).
 """
 
 from __future__ import annotations
@@ -56,6 +61,24 @@ def _parser() -> argparse.ArgumentParser:
                           "particles.pvd continue where the checkpoint left them")
     run.add_argument("--quiet", action="store_true",
                      help="no console output besides errors (log.txt is still written)")
+    sweep = sub.add_parser(
+        "sweep", help="run a parameter study (a sweep file) on Dask",
+        description="Run every point of a sweep file (a base case and the keys to vary) "
+                    "as a Dask task, each into its own folder; sweep.csv and a plot at the "
+                    "end. Finished points are skipped and interrupted ones continued when "
+                    "the same sweep is run again.")
+    sweep.add_argument("sweep", metavar="SWEEP", help="sweep file (TOML)")
+    sweep.add_argument("--out", metavar="DIR", default=None,
+                       help="the sweep's folder (default: runs/<sweep name>)")
+    sweep.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                       help="an existing Dask scheduler, e.g. tcp://10.0.0.5:8786 (default: a "
+                            "LocalCluster on this machine)")
+    sweep.add_argument("--workers", metavar="N", type=int, default=None,
+                       help="LocalCluster worker processes (default: cores // threads)")
+    sweep.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
+                       dest="overrides", help="override a case key at every point "
+                       "(repeatable; after the sweep file's [set])")
+    sweep.add_argument("--quiet", action="store_true", help="no console output besides errors")
     keys = sub.add_parser("keys", help="list every case key with its default and meaning",
                           description="List every case-file key: type, default, "
                                       "description.")
@@ -77,7 +100,51 @@ def main(argv: list[str] | None = None) -> int:
         except BrokenPipeError:  # e.g. poresph keys | head
             sys.stdout = open(os.devnull, "w")
         return EXIT_OK
+    if args.command == "sweep":
+        return _sweep(args)
     return _run(args)
+
+
+def _sweep(args) -> int:
+    from .study import SweepError, SweepInterrupted, load_sweep, run_sweep
+
+    if args.workers is not None and args.workers < 1:
+        _error("sweep: --workers must be at least 1")
+        return EXIT_USAGE
+    if args.workers is not None and args.scheduler:
+        _error("sweep: --workers sizes the LocalCluster; with --scheduler the cluster has "
+               "its own workers: give one of them")
+        return EXIT_USAGE
+    try:
+        sweep = load_sweep(args.sweep, args.overrides)
+    except SweepError as exc:
+        _error(str(exc))
+        return EXIT_USAGE
+    try:
+        result = run_sweep(sweep, args.out, scheduler=args.scheduler, workers=args.workers,
+                           quiet=args.quiet)
+    except SweepError as exc:
+        _error(str(exc))
+        return EXIT_USAGE
+    except SweepInterrupted as exc:
+        print(f"\nporesph: sweep interrupted; table of the points so far in "
+              f"{exc.result.csv}\ncontinue with the same command", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except KeyboardInterrupt:
+        print("\nporesph: sweep interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except OSError as exc:  # e.g. no scheduler at --scheduler
+        _error(f"sweep: {exc}")
+        return EXIT_USAGE
+    bad = [r for r in result.rows if r["status"] != "done"]
+    if bad:
+        from .study import _brief
+        _error(f"sweep: {len(bad)} of {len(result.rows)} points did not finish (reasons in "
+               f"{result.csv}):\n" + "\n".join(f"  point {r['point']} {r['folder']}: "
+                                              f"{r['status']}: {_brief(r['reason'], 100)}"
+                                              for r in bad))
+        return EXIT_STOPPED
+    return EXIT_OK
 
 
 def _error(message: str) -> None:

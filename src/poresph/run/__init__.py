@@ -46,3 +46,19 @@ __all__ = ["BYTES_PER_PARTICLE", "CASE_NAME", "LOGGER_NAME", "LOG_NAME", "METRIC
            "Progress", "RunInterrupted", "available_memory", "case_differences",
            "check_memory", "clamp_metrics", "estimate_particles", "prepare_output_dir",
            "run_case", "setup_logging", "teardown_logging", "write_json"]
+
+
+import sys as _sys
+import types as _types
+
+
+class _CallableRun(_types.ModuleType):
+    """``poresph.run(case, overrides=(), out=None, ...)`` calls api.run: the package is
+    also the API's function (the name was the package's first)."""
+
+    def __call__(self, case, overrides=(), out=None, **kwargs):
+        from ..api import run
+        return run(case, overrides, out, **kwargs)
+
+
+_sys.modules[__name__].__class__ = _CallableRun
