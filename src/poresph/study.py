@@ -4,7 +4,7 @@ A sweep file names a base case and the keys to vary::
 
     base = "../cases/solitary_porous.toml"   # relative to the sweep file
     threads = 1                              # numba threads of each point (default 1)
-    retries = 2                              # Dask retries of a point that raised
+    retries = 2                              # Dask retries of a failed point task
 
     [set]                                    # overrides of every point
     "domain.particle_spacing" = 0.02
@@ -436,7 +436,8 @@ def flatten_metrics(metrics: dict, prefix: str = "") -> dict:
 def point_row(sweep: Sweep, point: Point, rec: dict | None) -> dict:
     row: dict[str, Any] = {"point": point.index, "folder": point.name}
     row.update(point.params)
-    rec = rec or {"status": "interrupted", "reason": "not run: the sweep was interrupted"}
+    rec = rec or {"status": "interrupted", "reason": "the sweep was interrupted before the "
+                  "point finished; run the same sweep again to continue it"}
     metrics = rec.get("metrics") or {}
     wall = rec.get("session_wall_s")
     if metrics.get("wall_seconds") is not None:
