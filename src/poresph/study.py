@@ -662,7 +662,7 @@ def _dashboard(client) -> str:
     try:
         import bokeh  # noqa: F401  the dashboard needs it
     except ImportError:
-        return "off (install bokeh >= 3.1 for the Dask dashboard)"
+        return "off (for the Dask dashboard: .venv/bin/pip install 'poresph[dashboard]', i.e. bokeh)"
     try:
         return client.dashboard_link
     except Exception:  # pragma: no cover
