@@ -59,6 +59,13 @@ def test_coarse_porous_run_is_damped_by_the_bed(porous_run, rigid_run):
     assert m["stopped"] is None and rigid_run[2]["stopped"] is None
     assert m["wave_height_mre"] < 0.08
     assert m["crest_position_error_m"] < 0.08
+    # the last H/H_i over the bed and the theory's there (what a parameter study plots)
+    x_start, _, h_p, k_h = porous_bed(case)
+    assert m["wave_height_x_end_m"] > 0.8
+    assert m["wave_height_ratio_theory_end"] == pytest.approx(damped_height_ratio(
+        m["wave_height_x_end_m"], case.wave.amplitude, case.wave_depth, h_p, k_h,
+        case.fluid.gravity), rel=1e-12)
+    assert abs(m["wave_height_ratio_end"] - 1.0) < 0.1
     # measured (dr = 0.02 m, 2026-12-15): 0.99 % of the height lost against the rigid
     # floor over 0.5-0.9 m ((27)-(28): 2.55 %; against a tight bed, below: 2.64 %); with
     # no bed the ratio is 1 (0 % lost) and this fails, with a bed of 0.2 mm grains (theory

@@ -20,6 +20,7 @@ A sweep file names a base case and the keys to vary::
     metric = "wave_height_mre"
     x = "porous.zones.0.material.porosity"
     hue = "wave.amplitude"                   # lines, one per value (or y = ...: a heat map)
+    reference = "wave_height_ratio_theory_end"  # optional: a second metric, dashed
 
 Keys are case keys as ``poresph run --set`` takes them (dotted, list items by index);
 quoted or as TOML dotted keys. Each point is the base case with the ``[set]`` overrides
@@ -64,7 +65,7 @@ import tomli_w
 SWEEP_CSV = "sweep.csv"
 SWEEP_KEYS = ("base", "name", "description", "threads", "retries", "set", "grid", "zip",
               "plot")
-PLOT_KEYS = ("metric", "x", "y", "hue")
+PLOT_KEYS = ("metric", "x", "y", "hue", "reference")
 STATUSES = ("done", "stopped", "failed", "interrupted")
 NAME_MAX = 120
 # test hook: a marker file path; the first point that starts where the file is missing
@@ -296,6 +297,11 @@ def _check_plot(plot, keys: list[str], source: str) -> dict:
         raise SweepError(f"{source}: plot.metric: required: a metrics.json name (nested "
                          "names dotted), e.g. metric = \"wave_height_mre\"")
     out = {"metric": plot["metric"]}
+    if "reference" in plot:  # a second metric drawn dashed beside it (lines only)
+        if not isinstance(plot["reference"], str):
+            raise SweepError(f"{source}: plot.reference: a metrics.json name, e.g. "
+                             "reference = \"wave_height_ratio_theory_end\"")
+        out["reference"] = plot["reference"]
     short = _short_names(keys)
     for k in ("x", "y", "hue"):
         if k not in plot:
@@ -312,6 +318,8 @@ def _check_plot(plot, keys: list[str], source: str) -> dict:
         out["x"] = keys[0]
     if "y" in out and "hue" in out:
         raise SweepError(f"{source}: plot: give y (a heat map) or hue (lines), not both")
+    if "y" in out and "reference" in out:
+        raise SweepError(f"{source}: plot.reference: only with lines (hue), not a heat map")
     if len({out[k] for k in ("x", "y", "hue") if k in out}) < len(
             [k for k in ("x", "y", "hue") if k in out]):
         raise SweepError(f"{source}: plot: x, y and hue must be different keys")
@@ -538,11 +546,13 @@ def plot_sweep(sweep: Sweep, rows: list[dict], out: Path) -> Path | None:
     nrows = math.ceil(len(panels) / ncols)
     fig, axes = plt.subplots(nrows, ncols, figsize=(4.6 * ncols, 3.6 * nrows), squeeze=False)
     xs = _ordered([r[xk] for r in rows])
-    value = {}
+    value, reference = {}, {}
+    ref = spec.get("reference")
     for r in rows:
         ok = r.get("status") == "done"
-        value[(tuple(r[k] for k in other), r[xk], r.get(yk) if yk else r.get(hk))] = (
-            _number(r.get(metric)) if ok else math.nan)
+        key = (tuple(r[k] for k in other), r[xk], r.get(yk) if yk else r.get(hk))
+        value[key] = _number(r.get(metric)) if ok else math.nan
+        reference[key] = _number(r.get(ref)) if ok and ref else math.nan
     numeric_x = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in xs)
     image = None
     for ax, panel in zip(axes.flat, panels):
@@ -564,7 +574,11 @@ def plot_sweep(sweep: Sweep, rows: list[dict], out: Path) -> Path | None:
             for h in hues:
                 ys = [value.get((panel, x, h), math.nan) for x in xs]
                 px = xs if numeric_x else list(range(len(xs)))
-                ax.plot(px, ys, "o-", label=f"{short[hk]} = {_value_text(h)}" if hk else None)
+                line, = ax.plot(px, ys, "o-",
+                                label=f"{short[hk]} = {_value_text(h)}" if hk else None)
+                if ref:
+                    ax.plot(px, [reference.get((panel, x, h), math.nan) for x in xs], "--",
+                            color=line.get_color(), lw=1)
             if not numeric_x:
                 ax.set_xticks(range(len(xs)), [_value_text(v) for v in xs])
             if hk:
@@ -578,7 +592,8 @@ def plot_sweep(sweep: Sweep, rows: list[dict], out: Path) -> Path | None:
         ax.set_visible(False)
     if image is not None:
         fig.colorbar(image, ax=axes.ravel().tolist(), label=metric)
-    fig.suptitle(f"{sweep.name}: {metric}", fontsize=10)
+    fig.suptitle(f"{sweep.name}: {metric}" + (f" (dashed: {ref})" if ref else ""),
+                 fontsize=10)
     if image is None:
         fig.tight_layout()
     path = out / f"sweep_{_safe(metric)}.png"

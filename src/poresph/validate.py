@@ -518,9 +518,18 @@ def _solitary_plots(case, out_dir, series) -> list:
 
 
 def _damping(case, out_dir) -> tuple[dict, dict]:
+    """``wave_height_mre`` and, at the last output time over the bed, the model's H/H_i
+    (``wave_height_ratio_end``), the theory's there (``wave_height_ratio_theory_end``)
+    and the distance along the bed (``wave_height_x_end_m``): the figures a parameter
+    study plots."""
     crest = read_csv(Path(out_dir) / CREST_CSV)
     mre, damping = wave_height_mre(case, crest["t"], crest["x_crest"], crest["eta_crest"])
-    return {"wave_height_mre": mre}, damping
+    m = {"wave_height_mre": mre}
+    if damping and damping["x"].size:
+        m.update(wave_height_ratio_end=float(damping["model"][-1]),
+                 wave_height_ratio_theory_end=float(damping["theory"][-1]),
+                 wave_height_x_end_m=float(damping["x"][-1]))
+    return m, damping
 
 
 def _damping_plot(case, out_dir, damping) -> list:
