@@ -58,7 +58,7 @@ def test_walls_carry_the_odd_continuation_of_the_normal_velocity():
     ue, ve = np.zeros(P.n), np.zeros(P.n)
     operators.wall_velocities((P.x, P.y), sim.pairs, u, v, nf, P.n, np.zeros(P.n, bool),
                               (P.normal_x, P.normal_y), P.wall_of_dummy, dr, sim.h,
-                              sim.kernel, ue, ve)
+                              sim.kernel, ue, ve, np.zeros(P.n))
     fixed = np.arange(nf, P.n)
     floor = fixed[(np.abs(P.normal_y[fixed - nf] - 1.0) < 1e-12)
                   & (P.x[fixed] > 3 * dr) & (P.x[fixed] < case.domain.length - 3 * dr)]
@@ -71,7 +71,7 @@ def test_walls_carry_the_odd_continuation_of_the_normal_velocity():
     v[:nf] = -0.5
     operators.wall_velocities((P.x, P.y), sim.pairs, u, v, nf, P.n, np.zeros(P.n, bool),
                               (P.normal_x, P.normal_y), P.wall_of_dummy, dr, sim.h,
-                              sim.kernel, ue, ve)
+                              sim.kernel, ue, ve, np.zeros(P.n))
     assert np.allclose(ve[floor], 0.0, atol=1e-12)
 
 

@@ -115,7 +115,8 @@ SIMULATION_REBUILT = (
     "porous", "coef", "grad_scale", "rho_ref", "vol", "delta", "lap_scale",
     "full_divergence", "inv_rho",
     # workspace that each step fills before it reads it
-    "xs", "ys", "us", "vs", "ue", "ve", "ax", "ay", "rho_fixed", "p_surface", "pd",
+    "xs", "ys", "us", "vs", "ue", "ve", "wall_slope", "ax", "ay", "rho_fixed",
+    "p_surface", "pd",
     "status", "band", "div", "rhs", "lxx", "lxy", "lyy", "corrected", "gcx", "gcy",
     "colour", "damp", "shift_x", "shift_y", "_moved", "_partner_tmp",
 )

@@ -105,7 +105,8 @@ class Simulation:
         # workspace, allocated once (arrays carried from step to step are checkpointed)
         self.xs, self.ys = P.x.copy(), P.y.copy()  # r*
         self.us, self.vs = np.zeros(n), np.zeros(n)  # u*
-        self.ue, self.ve = np.zeros(n), np.zeros(n)  # u*, and mirrored at the walls
+        self.ue, self.ve = np.zeros(n), np.zeros(n)  # u*, and continued into the walls
+        self.wall_slope = np.zeros(n)  # d u_n / dn of the water at each wall particle
         self.ax, self.ay = np.zeros(n), np.zeros(n)
         self.gx, self.gy = np.zeros(n), np.zeros(n)  # grad P / rho0
         self.acc_x, self.acc_y = np.zeros(n), np.zeros(n)  # acceleration of the last step
@@ -345,7 +346,7 @@ class Simulation:
         with self.timers("rest"):
             operators.wall_velocities(pos, pairs, self.us, self.vs, nf, P.n, P.surface,
                                       (P.normal_x, P.normal_y), P.wall_of_dummy, self.dr,
-                                      self.h, self.kernel, self.ue, self.ve)
+                                      self.h, self.kernel, self.ue, self.ve, self.wall_slope)
             self._fluid_source(pos, pairs, dt)
             self._wall_source(pos, pairs, part, dt)
         with self.timers("ppe_assembly"):

@@ -613,10 +613,9 @@ def available_cores() -> int:
 
 
 def _clock(seconds: float) -> str:
-    if not math.isfinite(seconds):
-        return "?"
-    s = int(round(seconds))
-    return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}"
+    """h:mm:ss, as the run's progress line writes it (imported only when a sweep runs)."""
+    from .run.console import _clock as clock
+    return clock(seconds)
 
 
 class _Console:

@@ -247,7 +247,7 @@ def empty_matrices(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 @njit(cache=True, parallel=True)
 def wall_velocities(pos, pairs, u, v, n_fluid, n, dry, normal, wall_of_dummy, spacing, h,
-                    kernel, ue, ve):
+                    kernel, ue, ve, slope):
     """Velocities of the fixed particles for the divergence of the water's velocity.
 
     Tangential: the tangential part of the Shepard average of the water around each,
@@ -271,18 +271,19 @@ def wall_velocities(pos, pairs, u, v, n_fluid, n, dry, normal, wall_of_dummy, sp
     gave the walls only 0.36 of the continuation). Where the water near the wall is one
     row only (no slope to fit), u_n ~ 0: the variance of d is floored at (dr/10)^2.
     A dummy takes the slope of the wall particle it stands behind. The fluid part of
-    (ue, ve) is u, v; dry particles get 0."""
+    (ue, ve) is u, v; dry particles get 0. ``slope`` (length n) is workspace: the fitted
+    beta of each wall particle."""
     x, y = pos
     ptr, idx = pairs
     nxw, nyw = normal
     n_rows = n - wall_of_dummy.shape[0]
-    slope = np.zeros(n)
     for i in prange(n_fluid):
         ue[i] = u[i]
         ve[i] = v[i]
     for i in prange(n_fluid, n):
         ue[i] = 0.0
         ve[i] = 0.0
+        slope[i] = 0.0
         if dry[i]:
             continue
         w = i - n_fluid

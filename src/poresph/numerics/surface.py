@@ -26,27 +26,9 @@ import numpy as np
 from numba import njit, prange
 
 from ..physics.kernels import kernel_value
+from .neighbours import _bin_particles
 
 LEVEL = 0.5
-
-
-@njit(cache=True)
-def _bin(x, n, x0, width, n_bins):
-    counts = np.zeros(n_bins + 1, np.int64)
-    col = np.empty(n, np.int64)
-    for i in range(n):
-        c = int(math.floor((x[i] - x0) / width))
-        c = min(max(c, 0), n_bins - 1)
-        col[i] = c
-        counts[c + 1] += 1
-    for c in range(n_bins):
-        counts[c + 1] += counts[c]
-    fill = counts[:-1].copy()
-    order = np.empty(n, np.int64)
-    for i in range(n):
-        order[fill[col[i]]] = i
-        fill[col[i]] += 1
-    return counts, order
 
 
 @njit(cache=True, inline="always")
@@ -66,7 +48,9 @@ def surface_heights(x, y, vol, n_fluid, lines, h, kernel, dr, walls, out):
     support = 2.0 * h
     x0 = x_lo - support
     n_bins = max(int(math.ceil((x_hi - x_lo + 2 * support) / support)), 1)
-    counts, order = _bin(x[:n_fluid], n_fluid, x0, support, n_bins)
+    # columns of width 2h: the neighbour list's counting sort on one row of cells
+    xf = x[:n_fluid]
+    _, counts, order = _bin_particles(xf, xf, x0, x0, support, n_bins, 1)
     for k in prange(lines.shape[0]):
         X = lines[k]
         b0 = max(int(math.floor((X - support - x0) / support)), 0)
