@@ -4,7 +4,8 @@
 
 Runs ``poresph run cases/solitary_porous.toml`` as a user would (frames, CSVs,
 checkpoints, plots) into a temporary folder and prints the wall time, the phase table
-from metrics.json and the validation figure.
+from metrics.json and the validation figure. The case's rigid-floor reference run
+(output.reference_run) is left out: the time is the porous run's, as before it existed.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ def main() -> None:
         out = os.path.join(tmp, "run")
         t0 = time.perf_counter()
         subprocess.run([str(ROOT / ".venv" / "bin" / "poresph"), "run", args.case, "--out", out,
-                        "--quiet"], check=True, capture_output=True)
+                        "--quiet", "--set", 'output.reference_run="none"'], check=True, capture_output=True)
         wall = time.perf_counter() - t0
         m = json.load(open(os.path.join(out, "metrics.json")))
     ph = m["phase_seconds"]

@@ -177,3 +177,62 @@ def test_closure_table_drives_the_schema_and_the_drag():
     c = CLOSURES["huang_van_gent"].coefficients(m, case.fluid.viscosity / case.fluid.density,
                                                 False)
     assert (zone.alpha, zone.beta, zone.permeability) == (c.alpha, c.beta, c.permeability)
+
+
+SOLITARY_BED = """
+name = "bed"
+[domain]
+length = 3.0
+height = 0.6
+particle_spacing = 0.02
+water_depth = 0.4
+[wave]
+kind = "solitary"
+amplitude = 0.06
+crest_x = 1.0
+depth = 0.2
+[time]
+end = 1.0
+[output]
+reference_run = "rigid_bed"
+[[porous.zones]]
+x = [0.0, 3.0]
+y = [0.0, 0.2]
+material = { porosity = 0.39, grain_diameter = 0.0055 }
+"""
+
+
+@pytest.mark.parametrize("change", [
+    ('kind = "solitary"', 'kind = "none"'),            # no wave to compare
+    ("x = [0.0, 3.0]", "x = [0.5, 3.0]"),              # a bed that leaves floor bare
+    ("y = [0.0, 0.2]", "y = [0.05, 0.2]"),             # a raised bed
+])
+def test_reference_run_needs_a_bed_on_the_whole_floor(change):
+    assert load_case_text(SOLITARY_BED).output.reference_run == "rigid_bed"
+    with pytest.raises(CaseError, match="output.reference_run"):
+        load_case_text(SOLITARY_BED.replace(*change))
+
+
+def test_rigid_bed_reference_and_its_ratio_against_the_theory():
+    """The reference raises the floor to the bed's top and steps no faster; the ratio
+    metric is 0 when H_porous / H_rigid follows (27)-(28), and reads an error when the
+    bed does nothing."""
+    from poresph.physics.theory import damped_height_ratio
+    from poresph.validate import porous_bed, rigid_bed_case, wave_height_mre_vs_rigid
+    case = load_case_text(SOLITARY_BED)
+    ref = rigid_bed_case(case)
+    assert not ref.porous.zones and ref.output.reference_run == "none"
+    assert ref.domain.water_depth == pytest.approx(0.2)
+    assert ref.domain.height == pytest.approx(0.4)
+    assert ref.wave_depth == pytest.approx(case.wave_depth)
+    assert ref.time.dt == pytest.approx(0.3 * 0.02 / math.sqrt(9.81 * 0.4))
+    t = np.linspace(0.0, 1.0, 21)
+    x = 1.0 + 1.5 * t
+    rigid = {"t": t, "x_crest": x, "eta_crest": 0.06 * (1 - 0.02 * t)}
+    x_start, _, h_p, k_h = porous_bed(case)
+    theory = damped_height_ratio(x - x_start, 0.06, 0.2, h_p, k_h, 9.81)
+    porous_crest = {"t": t, "x_crest": x, "eta_crest": rigid["eta_crest"] * theory}
+    mre, series = wave_height_mre_vs_rigid(case, porous_crest, rigid)
+    assert mre == pytest.approx(0.0, abs=1e-12) and series["x"].size == 20
+    mre, _ = wave_height_mre_vs_rigid(case, rigid, rigid)  # no damping at all
+    assert mre == pytest.approx(np.mean((1 - theory[1:]) / theory[1:]), rel=1e-12)

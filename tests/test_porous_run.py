@@ -4,6 +4,7 @@ over the bed (against a rigid-bed run of the same wave and numerics, by as much 
 stays put on average."""
 
 import glob
+import json
 
 import meshio
 import numpy as np
@@ -12,7 +13,8 @@ import pytest
 from poresph.case import load_case
 from poresph.physics.theory import damped_height_ratio
 from poresph.runner import run_case
-from poresph.validate import porous_bed, read_csv
+from poresph.validate import (REFERENCE_DIR, porous_bed, read_csv,
+                              wave_height_mre_vs_rigid)
 
 pytestmark = pytest.mark.slow  # a coarse physics run of a shipped case: make test-fast skips it
 
@@ -24,19 +26,36 @@ COARSE = ["domain.length=3.0", "domain.particle_spacing=0.02", "wave.crest_x=0.8
 
 @pytest.fixture(scope="module")
 def porous_run(tmp_path_factory):
-    case = load_case("cases/solitary_porous.toml", COARSE)
+    """The coarse porous case with its rigid-floor reference run (output.reference_run)."""
+    case = load_case("cases/solitary_porous.toml",
+                     COARSE + ['output.reference_run="rigid_bed"'])
     out = tmp_path_factory.mktemp("porous")
     return case, out, run_case(case, out, quiet=True)
 
 
 @pytest.fixture(scope="module")
-def rigid_run(tmp_path_factory):
-    """The same wave on a rigid floor at the bed's top: no zone, 0.2 m of water."""
-    case = load_case("cases/solitary_porous.toml",
-                     COARSE + ["porous.zones=[]", "domain.water_depth=0.2",
-                               "output.frames=false"])
-    out = tmp_path_factory.mktemp("rigid")
-    return case, out, run_case(case, out, quiet=True)
+def rigid_run(porous_run):
+    """The same wave on a rigid floor at the bed's top (the reference run the porous run
+    made: no zone, 0.2 m of water in a tank 0.2 m lower)."""
+    case, out, _ = porous_run
+    ref = out / REFERENCE_DIR
+    return load_case(ref / "case.toml"), ref, json.loads((ref / "metrics.json").read_text())
+
+
+def test_reference_run_is_the_rigid_floor_and_its_ratio_is_reported(porous_run, rigid_run):
+    case, out, m = porous_run
+    ref_case, _, ref_m = rigid_run
+    assert not ref_case.porous.zones and ref_m["stopped"] is None
+    assert ref_case.domain.water_depth == pytest.approx(0.2)
+    assert ref_case.domain.height == pytest.approx(case.domain.height - 0.2)
+    assert ref_case.wave.amplitude == case.wave.amplitude
+    assert ref_m["n_steps"] == m["n_steps"]  # both step alike (dt capped at 2 ms)
+    # the metric is the ratio of the two crests against (27)-(28)
+    mre, series = wave_height_mre_vs_rigid(case, read_csv(out / "crest.csv"),
+                                           read_csv(rigid_run[1] / "crest.csv"))
+    assert m["wave_height_mre_vs_rigid"] == pytest.approx(mre, rel=1e-12)
+    assert m["wave_height_ratio_vs_rigid_end"] == pytest.approx(series["model"][-1])
+    assert series["x"].size >= 10
 
 
 def _bed_damping(porous_run, rigid_run):

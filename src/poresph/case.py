@@ -344,6 +344,12 @@ class Output(_Section):
     flux_after: float = Field(
         0.0, ge=0, description="flux.csv rows from this time on are averaged into the seepage "
         "metrics (let the start-up transient pass) [s]")
+    reference_run: Literal["none", "rigid_bed"] = Field(
+        "none", description="rigid_bed: after the run, the same wave and numerics over a rigid "
+        "floor at the top of the porous bed (a bed that covers the floor of the tank from "
+        "y = 0), in reference_rigid_bed/ of the run folder; metrics wave_height_mre_vs_rigid "
+        "(H over the bed / H over the rigid floor at the same time, against (27)-(28)): the "
+        "damping the bed causes apart from the scheme's own")
 
 
 class Side(enum.Enum):
@@ -436,6 +442,8 @@ class Case(_Section):
             if poly[:, 0].min() < -1e-9 or poly[:, 0].max() > L + 1e-9 or poly[:, 1].min() < -1e-9:
                 raise ValueError(f"porous.zones.{k}: zone {zone.name!r} reaches outside the tank "
                                  f"(x in [0, {L}] m, y >= 0); move it inside")
+        if self.output.reference_run != "none":
+            self._reference_bed()
         if self.output.measured_front is not None and not self.water_blocks:
             raise ValueError("output.measured_front: needs a dam-break water column, the "
                              "first [[water_blocks]] (its width is the length scale a)")
@@ -453,6 +461,23 @@ class Case(_Section):
                 raise ValueError(
                     f"gauges.x.{k}: {gx} m is outside the tank [0, {self.domain.length}] m")
         return self
+
+    def _reference_bed(self) -> None:
+        """output.reference_run = "rigid_bed" needs a floor to raise: a solitary wave over
+        one rectangular bed that covers the whole floor (x from 0 to the length, y from 0)."""
+        why = None
+        if self.wave.kind is not WaveKind.SOLITARY:
+            why = "needs a solitary wave (wave.kind = \"solitary\")"
+        elif len(self.porous.zones) != 1:
+            why = f"needs exactly one porous zone (the bed), not {len(self.porous.zones)}"
+        else:
+            z = self.porous.zones[0]
+            if (z.x is None or abs(z.x[0]) > 1e-9 or abs(z.x[1] - self.domain.length) > 1e-9
+                    or abs(z.y[0]) > 1e-9):
+                why = ("needs a rectangular bed on the whole floor: porous.zones.0 with "
+                       f"x = [0, {self.domain.length:g}] and y = [0, top]")
+        if why is not None:
+            raise ValueError(f"output.reference_run: {why}; or set it to \"none\"")
 
     def _outflow_limits(self) -> None:
         """The limits must enclose the tank, walls included (no limit inside a wall)."""

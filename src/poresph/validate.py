@@ -261,6 +261,66 @@ def wave_height_mre(case, t, x_crest, eta_crest) -> tuple[float, dict]:
                  "thickness": h_p, "x_start": x_start}
 
 
+REFERENCE_DIR = "reference_rigid_bed"
+
+
+def rigid_bed_case(case):
+    """The reference of ``output.reference_run = "rigid_bed"``: the same wave, numerics and
+    outputs over a rigid floor at the top of the bed (the tank above the bed, the bed
+    removed), no frames, plots or checkpoints. With the Courant rule its time step is
+    capped at the porous run's (C dr / sqrt(g D), D the deeper water with the bed), so
+    that both runs step alike."""
+    from .case import Case, TimeStepping
+    doc = case.model_dump(mode="json", exclude_none=True)
+    top = float(case.porous.zones[0].polygon()[:, 1].max())
+    doc["name"] = f"{case.name}_{REFERENCE_DIR}"
+    doc["domain"]["height"] = case.domain.height - top
+    doc["domain"]["water_depth"] = case.domain.water_depth - top
+    doc["porous"]["zones"] = []
+    doc["wave"].pop("depth", None)
+    doc["output"].update(reference_run="none", frames=False, plots=False,
+                         checkpoint_interval=0.0)
+    doc["output"] = {k: v for k, v in doc["output"].items() if v is not None}
+    for key in ("ymin", "ymax"):  # the tank is lower: limits along y are shifted with it
+        if key in doc.get("outflow", {}):
+            doc["outflow"][key] -= top
+    if case.time.stepping is TimeStepping.COURANT:
+        cap = (case.time.courant * case.domain.particle_spacing
+               / math.sqrt(case.fluid.gravity * case.domain.water_depth))
+        doc["time"]["dt"] = min(cap, case.time.dt) if case.time.dt else cap
+    return Case.model_validate(doc)
+
+
+def wave_height_mre_vs_rigid(case, crest, reference) -> tuple[float, dict]:
+    """Mean relative error of H_porous / H_rigid against (27)-(28) over the bed: the bed's
+    damping apart from the scheme's. ``crest`` and ``reference`` are the crest.csv columns
+    of the porous run and of its rigid-floor reference (same output times); the ratio is
+    taken at each time both have, while the porous run's crest is over the bed, the
+    theory at that crest's distance along the bed."""
+    from .physics.theory import damped_height_ratio
+
+    bed = porous_bed(case)
+    if bed is None:
+        return math.nan, {}
+    x_start, x_end, h_p, k_h = bed
+    t, xc, ec = crest["t"], crest["x_crest"], crest["eta_crest"]
+    xs, model, times = [], [], []
+    for k in np.flatnonzero((t > 0) & (xc >= x_start) & (xc <= x_end) & np.isfinite(ec)):
+        j = nearest_index(reference["t"], t[k])
+        if j is None or not np.isfinite(reference["eta_crest"][j]):
+            continue
+        xs.append(xc[k] - x_start)
+        model.append(ec[k] / reference["eta_crest"][j])
+        times.append(t[k])
+    x, model = np.asarray(xs), np.asarray(model)
+    if not x.size:
+        return math.nan, {}
+    theory = damped_height_ratio(x, case.wave.amplitude, case.wave_depth, h_p, k_h,
+                                 case.fluid.gravity)
+    mre = float(np.mean(np.abs(model - theory) / theory))
+    return mre, {"t": np.asarray(times), "x": x, "model": model, "theory": theory}
+
+
 # --- measured free surfaces (dam break through a porous dam) ------------------------------
 
 MEASURED = {"liu1999_cr35": {0.35: "b2.dat", 0.75: "b3.dat", 1.15: "b4.dat", 1.55: "b5.dat",
@@ -543,6 +603,28 @@ def _damping_plot(case, out_dir, damping) -> list:
     return [plots.plot_damping(series, case.name, folder / "fig10_wave_height.png")]
 
 
+def _reference(case, out_dir) -> tuple[dict, dict]:
+    """Runs the rigid-floor reference into out_dir/reference_rigid_bed and compares."""
+    from .runner import run_case
+    ref_dir = Path(out_dir) / REFERENCE_DIR
+    ref_metrics = run_case(rigid_bed_case(case), ref_dir, force=True, quiet=True)
+    if ref_metrics.get("stopped"):
+        raise RuntimeError(f"the reference run stopped: {ref_metrics['stopped']}")
+    crest = read_csv(Path(out_dir) / CREST_CSV)
+    mre, series = wave_height_mre_vs_rigid(case, crest, read_csv(ref_dir / CREST_CSV))
+    m = {"wave_height_mre_vs_rigid": mre}
+    if series:
+        m.update(wave_height_ratio_vs_rigid_end=float(series["model"][-1]),
+                 reference_crest_height_error_max=ref_metrics.get("crest_height_error_max"))
+    return m, series
+
+
+def _reference_lines(case, values: dict) -> list[str]:
+    return ["  H over the bed / H over a rigid floor (reference_rigid_bed/) vs (27)-(28): "
+            f"mean relative error {fmt(values['wave_height_mre_vs_rigid'])}; at the last "
+            f"time {fmt(values.get('wave_height_ratio_vs_rigid_end'))}"]
+
+
 def _surface(case, out_dir) -> tuple[dict, list]:
     mae, profiles = surface_mae(case, out_dir)
     return {"surface_mae_m": mae}, profiles
@@ -625,6 +707,11 @@ VALIDATIONS = (
                lambda m: [("wave height H/H_i vs (27)-(28), mean rel. error",
                            m["wave_height_mre"], "0.0354 (paper)")],
                _damping_plot),
+    Validation("comparison with the rigid-floor reference run",
+               lambda case: case.output.reference_run != "none", _reference,
+               _reference_lines,
+               lambda m: [("H/H_rigid vs (27)-(28), mean rel. error",
+                           m["wave_height_mre_vs_rigid"], "0.015")]),
     Validation("comparison with the measured surface",
                lambda case: bool(case.output.measured_surface), _surface, _surface_lines,
                lambda m: [("free surface vs measured, MAE [m]", m["surface_mae_m"]["overall"],

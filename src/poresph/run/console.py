@@ -45,11 +45,16 @@ class _ConsoleFilter(logging.Filter):
 
 def setup_logging(out_dir: Path, quiet: bool, stream=None, live_progress: bool = False,
                   append: bool = False):
-    """The 'poresph' logger writing to out_dir/log.txt and, unless quiet, to ``stream``."""
+    """The 'poresph' logger writing to out_dir/log.txt and, unless quiet, to ``stream``.
+
+    A run inside a run (the reference run of output.reference_run) writes to its own log
+    only: the handlers already on the logger are set aside until ``teardown_logging``."""
     logger = logging.getLogger(LOGGER_NAME)
     logger.setLevel(logging.INFO)
     logger.propagate = False
-    handlers = []
+    handlers = _Handlers(logger.handlers)
+    for h in handlers.outer:
+        logger.removeHandler(h)
     fh = logging.FileHandler(out_dir / LOG_NAME, mode="a" if append else "w",
                              encoding="utf-8")
     fh.setFormatter(logging.Formatter("%(asctime)s %(levelname)-7s %(message)s",
@@ -65,10 +70,20 @@ def setup_logging(out_dir: Path, quiet: bool, stream=None, live_progress: bool =
     return logger, handlers
 
 
+class _Handlers(list):
+    """A run's log handlers, and those of the run around it (``outer``)."""
+
+    def __init__(self, outer):
+        super().__init__()
+        self.outer = list(outer)
+
+
 def teardown_logging(logger, handlers) -> None:
     for h in handlers:
         logger.removeHandler(h)
         h.close()
+    for h in getattr(handlers, "outer", ()):
+        logger.addHandler(h)
 
 
 
