@@ -139,17 +139,33 @@ def correction_matrices(pos, pairs, vol, n_fluid, dry, h, kernel, lxx, lxy, lyy,
 @njit(cache=True, parallel=True)
 def corrected_gradient(pos, pairs, vol, f, n_fluid, dry, h, kernel, lmat, coef, harmonic,
                        splash, gx, gy):
-    """The flux c grad f_i = L_i sum_j V_j c_ij (f_j - f_i) grad_i W_ij at the fluid
-    particles, c_ij the pair's mean of the coefficient c (``harmonic``: the harmonic
-    mean, else arithmetic), the PPE's own. Where c is uniform it is c grad f, exact for a
-    linear f; across a jump of c (a porous bed's top) the pair mean carries the flux
-    that the PPE's Laplacian carries, where c_i times the gradient (a kink smeared over
-    the support) would not.
+    """The flux c grad f_i at the fluid particles, consistent across a jump of the
+    coefficient c (a porous bed's top, two media in a layered bed) in both directions:
+
+    - normal to the jump (n_i = grad c_i / |grad c_i|), the pair flux
+      F_i = L_i sum_j V_j c_ij (f_j - f_i) grad_i W_ij with c_ij the pair's mean of c
+      (``harmonic``: the harmonic mean, else arithmetic), the PPE's own: the flux that
+      crosses the jump is the one the PPE's Laplacian carries, two conductances in
+      series, where c_i times the gradient (a kink smeared over the support) would not;
+    - along the jump, c_i times the gradient of f on its own side: f's slope along an
+      interface is continuous, and each side carries its own c times it. The gradient is
+      the corrected one with each pair weighted by w_ij = c_ij / max(c_i, c_j) (1 for
+      like neighbours, about 2 c_min / c_max across a strong jump), in the sum and in the
+      moment matrix alike, G_i = (sum_j w_ij V_j (r_j - r_i) (x) grad_i W_ij)^-1
+      sum_j w_ij V_j (f_j - f_i) grad_i W_ij, exact for a linear f with any weights.
+      (The pair flux there reads the neighbour's c: beside a tight medium it starved the
+      particle's flux along the interface, 13 % of a confined aquifer's discharge at
+      dr = 0.02 m, cases/seepage_reservoirs.toml; beside water it inflated a bed's top
+      rows. The unweighted gradient reads the tight side's pressure, which its tiny c
+      leaves loosely held by the PPE: the aquifer went unstable in 0.1 s.)
+
+    So c grad f_i = c_i (G_i - (n.G_i) n) + (n.F_i) n. Where c is uniform (grad c = 0)
+    both parts are c grad f, exact for a linear f.
 
     ``splash`` = (corrected, p, gradient of the known part): where L_i could not be
-    formed (a splash of a few particles) the sum is taken over p instead and the known
-    part's gradient (rho0 b for P = p - rho0 b . r) added exactly, so that a drop in
-    flight falls: the uncorrected sum over its few neighbours would lose it."""
+    formed (a splash of a few particles) the pair sum is taken over p instead and the
+    known part's gradient (rho0 b for P = p - rho0 b . r) added exactly, so that a drop
+    in flight falls: the uncorrected sum over its few neighbours would lose it."""
     x, y = pos
     ptr, idx = pairs
     lxx, lxy, lyy = lmat
@@ -158,8 +174,15 @@ def corrected_gradient(pos, pairs, vol, f, n_fluid, dry, h, kernel, lmat, coef, 
     for i in prange(n_fluid):
         ok = corrected[i]
         g = f if ok else p
-        sx = 0.0
+        sx = 0.0  # pair flux
         sy = 0.0
+        px = 0.0  # gradient
+        py = 0.0
+        qx = 0.0  # gradient of c
+        qy = 0.0
+        mxx = 0.0  # weighted moment
+        mxy = 0.0
+        myy = 0.0
         ci = coef[i]
         for k in range(ptr[i], ptr[i + 1]):
             j = idx[k]
@@ -172,13 +195,39 @@ def corrected_gradient(pos, pairs, vol, f, n_fluid, dry, h, kernel, lmat, coef, 
                 cbar = 0.5 * (ci + cj)
             dx = x[i] - x[j]
             dy = y[i] - y[j]
-            c = vol[j] * cbar * (g[j] - g[i]) * kernel_gradient_factor(
-                math.sqrt(dx * dx + dy * dy), h, kernel)
-            sx += c * dx
-            sy += c * dy
+            vf = vol[j] * kernel_gradient_factor(math.sqrt(dx * dx + dy * dy), h, kernel)
+            df = (g[j] - g[i]) * vf
+            sx += cbar * df * dx
+            sy += cbar * df * dy
+            cmax = max(ci, cj)
+            w = cbar / cmax if cmax > 0.0 else 0.0
+            px += w * df * dx
+            py += w * df * dy
+            mxx -= w * vf * dx * dx
+            mxy -= w * vf * dx * dy
+            myy -= w * vf * dy * dy
+            qx += (cj - ci) * vf * dx
+            qy += (cj - ci) * vf * dy
         if ok:
-            gx[i] = lxx[i] * sx + lxy[i] * sy
-            gy[i] = lxy[i] * sx + lyy[i] * sy
+            fx = lxx[i] * sx + lxy[i] * sy
+            fy = lxy[i] * sx + lyy[i] * sy
+            nx = lxx[i] * qx + lxy[i] * qy
+            ny = lxy[i] * qx + lyy[i] * qy
+            norm = math.sqrt(nx * nx + ny * ny)
+            if norm > 0.0:
+                nx /= norm
+                ny /= norm
+                # the weights cut the support at the jump like a surface: its gain cap
+                wxx, wxy, wyy = _inverse(mxx, mxy, myy, MAX_SURFACE_GAIN)
+                tx = wxx * px + wxy * py
+                ty = wxy * px + wyy * py
+                normal = nx * fx + ny * fy  # n . F
+                along = -ny * tx + nx * ty  # t . G, t = (-ny, nx)
+                gx[i] = normal * nx - ci * along * ny
+                gy[i] = normal * ny + ci * along * nx
+            else:
+                gx[i] = fx
+                gy[i] = fy
         else:
             gx[i] = sx - ci * kx
             gy[i] = sy - ci * ky

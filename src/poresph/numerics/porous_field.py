@@ -10,6 +10,17 @@ model uses a sharp phi (inside or not); the volume-averaged model ramps phi line
 over a band of width B centred on the zone boundary, so that n varies smoothly and one
 set of equations holds everywhere, for interfaces of any shape.
 
+Several zones share a particle by volume fractions: the zones are taken in order of
+porosity, the tightest first, and each gets min(phi_k, 1 - the fractions already
+taken), so that
+
+    n = 1 - sum_k phi_k (1 - n_k),   alpha = sum_k phi_k alpha_k,   beta = sum_k phi_k beta_k.
+
+Where zones overlap the tightest one fills the particle (as a sharp field does); where
+two zones abut, their ramps add up to 1 and the band holds a mixture of the two media.
+(Taking the lower porosity of the two alone left a band of half-strength medium there,
+n = (1 + n_k)/2 and alpha_k/2 at the boundary: a hole of width B in a layered bed.)
+
 The paper's interface treatment (docs/method.md section 6, (22)-(24)) is in
 ``match_interface_velocity`` and ``match_interface_pressure``: for the top edge of a
 rectangular zone, each water particle of the upper half-layer takes the velocity
@@ -60,19 +71,33 @@ def zone_materials(case: Case, consistent: bool | None = None) -> list[ZoneMater
 
 
 @njit(cache=True)
-def _apply_zone(dist, n, width, sharp, n_w, alpha_w, beta_w, porosity, alpha, beta):
+def _apply_zone(dist, n, width, sharp, n_w, alpha_w, beta_w, taken, porosity, alpha, beta):
+    """Add one zone's share to each particle's medium: its fraction phi (sharp, or the
+    linear ramp over the band B), less what tighter zones have taken (``taken``, the
+    fractions so far, updated)."""
     for i in range(n):
         if sharp:
             phi = 1.0 if dist[i] >= 0.0 else 0.0
         else:
             phi = min(max(0.5 + dist[i] / width, 0.0), 1.0)
+        phi = min(phi, 1.0 - taken[i])
         if phi <= 0.0:
             continue
-        nn = 1.0 - phi * (1.0 - n_w)
-        if nn < porosity[i]:
-            porosity[i] = nn
-            alpha[i] = phi * alpha_w
-            beta[i] = phi * beta_w
+        taken[i] += phi
+        porosity[i] -= phi * (1.0 - n_w)
+        alpha[i] += phi * alpha_w
+        beta[i] += phi * beta_w
+
+
+# Default width of the volume-averaged model's ramp, in dr. With B = dr the band's ends
+# fall on the lattice rows next to a zone boundary (at dr/2 on either side), so that a
+# particle of those rows that moves by a hair (1e-5 m) takes a sliver of the other medium:
+# beside a medium 1e4 times tighter (an aquitard over an aquifer) a sliver of 5e-4 gave
+# the aquifer's top row 13 times its drag, and the aquifer lost 15 % of its discharge
+# (cases/seepage_reservoirs.toml at dr = 0.02 m; 0.07 % with 0.9 dr). At 0.9 dr a lattice
+# at rest has phi exactly 0 or 1, the band still one spacing wide. The paper's matching
+# layer (22)-(24) keeps B = dr.
+RAMP_WIDTH = 0.9
 
 
 class PorousField:
@@ -80,10 +105,15 @@ class PorousField:
         self.zones = zone_materials(case)
         self.model = case.porous.model
         self.advection = case.porous.advection
-        self.width = case.porous.interface_width or case.domain.particle_spacing
+        dr = case.domain.particle_spacing
+        default = dr if self.sharp else RAMP_WIDTH * dr
+        self.width = case.porous.interface_width or default
         self.alpha = np.zeros(n)
         self.beta = np.zeros(n)
         self._dist = np.zeros(n)
+        self._taken = np.zeros(n)
+        # the tightest zone first (module docstring); a stable sort keeps the case's order
+        self._order = sorted(range(len(self.zones)), key=lambda k: self.zones[k].porosity)
         self.partner = np.full(n, -1, np.int64)
 
     @property
@@ -99,10 +129,12 @@ class PorousField:
         porosity[:] = 1.0
         self.alpha[:] = 0.0
         self.beta[:] = 0.0
-        for z in self.zones:
+        self._taken[:] = 0.0
+        for k in self._order:
+            z = self.zones[k]
             signed_distance(x, y, n, z.polygon, self._dist)
             _apply_zone(self._dist, n, self.width, self.sharp, z.porosity, z.alpha, z.beta,
-                        porosity, self.alpha, self.beta)
+                        self._taken, porosity, self.alpha, self.beta)
 
 
 def describe_zones(zones, model, width, nu, g) -> list[str]:

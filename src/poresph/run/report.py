@@ -48,9 +48,11 @@ def summary(log, case: Case, P, out_dir: Path) -> None:
              " with particle frames" if case.output.frames else "",
              ", ".join(f"{x:g}" for x in case.gauges.x) or "none")
     if case.porous.zones:
-        from ..numerics.porous_field import describe_zones, zone_materials
+        from ..case import PorousModel
+        from ..numerics.porous_field import RAMP_WIDTH, describe_zones, zone_materials
         nu = case.fluid.viscosity / case.fluid.density
-        width = case.porous.interface_width or d.particle_spacing
+        sharp = case.porous.model is PorousModel.PAPER
+        width = case.porous.interface_width or (1.0 if sharp else RAMP_WIDTH) * d.particle_spacing
         for line in describe_zones(zone_materials(case), case.porous.model, width, nu,
                                    case.fluid.gravity):
             log.info(line)
