@@ -601,7 +601,8 @@ FULL_DOC = {**__import__("tomllib").loads(TINY),
                               "c": 0.34, "kc": 1.0}}]},
             }
 FULL_DOC["output"] = {**FULL_DOC["output"], "comparison_times": [0.05, 0.1],
-                      "flux_window": [0.1, 0.2], "flux_after": 0.01}
+                      "flux_window": [0.1, 0.2], "flux_after": 0.01,
+                      "flux_window_y": [0.0, 0.05], "head_gauges": [0.05, 0.25]}
 FULL = __import__("tomli_w").dumps(FULL_DOC)
 
 

@@ -113,7 +113,7 @@ def test_still_porous_tank_stays_still_for_two_seconds(model):
 HOLDS = [("sph", "wall_pressure", '"mirror"'), ("ppe", "surface_condition", '"dirichlet"'),
          ("sph", "free_surface", '"density"'), ("sph", "pressure_gradient", '"difference"'),
          ("ppe", "source", '"mixed"'), ("ppe", "source", '"density_invariant"'),
-         ("ppe", "laplacian_correction", "true"), ("ppe", "harmonic_mean", "true"),
+         ("ppe", "laplacian_correction", "true"), ("ppe", "harmonic_mean", "false"),
          ("ppe", "clamp_negative", "false"), ("ppe", "multigrid", '"classical"'),
          ("sph", "kernel", '"cubic_spline"'), ("sph", "shifting", "0")]
 # branches that do not hold still water; the schema says so for each
@@ -131,6 +131,13 @@ def test_option_branch_holds_still_water(section, key, value):
     # the paper's p = 0 at the surface particles puts the pressure rho g dr/2 low: it
     # holds still water, but its hydrostatics is the paper's, not the surface's
     assert_still(f, pressure=not (key == "surface_condition"))
+
+
+@pytest.mark.parametrize("model", ["paper", "volume_averaged"])
+def test_arithmetic_mean_branch_holds_still_water_over_a_bed(model):
+    # the pair mean of c only matters where c varies: over and in a porous bed
+    text = POROUS.format(end=0.5, model=model) + "[ppe]\nharmonic_mean = false\n"
+    assert_still(still_figures(*run_still(text)))
 
 
 @pytest.mark.parametrize("section,key,value", FAILS)

@@ -228,7 +228,7 @@ class PPE(_Section):
     laplacian_correction: bool = Field(
         False, description="first-order correction of the SPH Laplacian with the last pressure gradient (exact for linear pressure where the support is cut; lagged a step, it went unstable on the solitary wave at dr = 0.01 m after 0.9 s, docs/numerics.md)")
     harmonic_mean: bool = Field(
-        False, description="harmonic mean of the PPE coefficients of a particle pair (the consistent flux across a porosity jump) instead of the arithmetic mean")
+        True, description="harmonic mean of the PPE coefficients c (= n D) of a particle pair, the consistent flux across a jump of c (two conductances in series; Cleary & Monaghan 1999); false: the arithmetic mean, too conductive at a jump (by 45 % between water, c = 1, and c = 0.28), docs/numerics.md")
     surface_condition: SurfaceCondition = Field(
         SurfaceCondition.OFFSET,
         description="pressure of the flagged free-surface particles: offset (that of their depth below the surface, which lies half a spacing above them, docs/method.md section 10) or dirichlet (p = 0 at the particle, the paper); ghost is deprecated and read as offset")
@@ -309,7 +309,7 @@ class Zone(_Section):
 
 class Porous(_Section):
     model: PorousModel = Field(PorousModel.PAPER, description="paper ((17) + matching (22)-(24)) or volume_averaged")
-    interface_width: float | None = Field(None, gt=0, description="width B of the interface layer; default dr [m]")
+    interface_width: float | None = Field(None, gt=0, description="width B of the interface layer: the paper's matching layer (default dr) or the volume-averaged model's porosity ramp (default 0.9 dr, so that a lattice at rest beside a zone boundary is not in the ramp, numerics/porous_field.py) [m]")
     advection: Advection = Field(
         Advection.DARCY,
         description="darcy (particles move with the Darcy velocity) or pore (volume_averaged only: with u/n, particle density n rho0 in the medium)")
@@ -344,6 +344,14 @@ class Output(_Section):
     flux_after: float = Field(
         0.0, ge=0, description="flux.csv rows from this time on are averaged into the seepage "
         "metrics (let the start-up transient pass) [s]")
+    flux_window_y: tuple[float, float] | None = Field(
+        None, description="y range [y0, y1] of the flux window (e.g. a confined aquifer under "
+        "an aquitard); default the whole water column [m]")
+    head_gauges: tuple[float, float] | None = Field(
+        None, description="x of the upstream and downstream reservoirs' free-surface readings "
+        "[x_up, x_down] (flux.csv head_up, head_down): the seepage is then compared with the "
+        "flux that the head difference drives through the porous zones in series along the "
+        "window's mid-height, Darcy-Forchheimer in each (cases/seepage_reservoirs.toml) [m]")
 
 
 class Side(enum.Enum):
@@ -447,6 +455,26 @@ class Case(_Section):
             if self.output.flux_after >= self.time.end:
                 raise ValueError(f"output.flux_after: {self.output.flux_after} s is not before "
                                  f"time.end = {self.time.end} s; nothing would be averaged")
+        fy = self.output.flux_window_y
+        if fy is not None:
+            if fw is None:
+                raise ValueError("output.flux_window_y: needs output.flux_window (the x range)")
+            if not 0.0 <= fy[0] < fy[1]:
+                raise ValueError(f"output.flux_window_y: [{fy[0]}, {fy[1]}] m must be an "
+                                 "increasing y range above the floor (y >= 0)")
+        hg = self.output.head_gauges
+        if hg is not None:
+            if fw is None:
+                raise ValueError("output.head_gauges: needs output.flux_window (where the flux "
+                                 "is measured)")
+            for k, gx in enumerate(hg):
+                if not 0.0 <= gx <= L:
+                    raise ValueError(f"output.head_gauges.{k}: {gx} m is outside the tank "
+                                     f"[0, {L}] m")
+            if not (min(hg) < fw[0] and fw[1] < max(hg)):
+                raise ValueError(f"output.head_gauges: [{hg[0]}, {hg[1]}] m must lie on either "
+                                 f"side of output.flux_window [{fw[0]}, {fw[1]}] m (the "
+                                 "reservoirs upstream and downstream of the measured flow)")
         self._outflow_limits()
         for k, gx in enumerate(self.gauges.x):
             if not 0.0 <= gx <= self.domain.length:

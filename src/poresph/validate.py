@@ -304,8 +304,75 @@ def surface_mae(case, out_dir) -> tuple[dict, list]:
 # --- seepage through a porous column ----------------------------------------------------
 
 
+def path_resistances(case, x0: float, x1: float, y: float, samples: int = 20000
+                     ) -> tuple[float, float, list[str]]:
+    """(A, B, zones) of the porous zones crossed by the line y from x0 to x1, for
+    physics/porous.py ``series_flux``: A = sum L_k alpha_k / (n_k g), B likewise with
+    beta, from the volume-averaged (alpha, beta) of each zone's material. The line is cut
+    into ``samples`` pieces, each in the tightest zone holding its midpoint (the porous
+    field's rule where zones overlap) or in water (no loss)."""
+    from .geometry.zones import signed_distance_point
+    from .numerics.porous_field import zone_materials
+
+    g = case.fluid.gravity
+    mats = sorted(zone_materials(case, consistent=True), key=lambda m: m.porosity)
+    lo, hi = min(x0, x1), max(x0, x1)
+    piece = (hi - lo) / samples
+    a = b = 0.0
+    names: list[str] = []
+    for xm in lo + (np.arange(samples) + 0.5) * piece:
+        for mat in mats:
+            if signed_distance_point(float(xm), y, mat.polygon) >= 0.0:
+                a += piece * mat.alpha / (mat.porosity * g)
+                b += piece * mat.beta / (mat.porosity * g)
+                if mat.name not in names:
+                    names.append(mat.name)
+                break
+    return a, b, names
+
+
+def reservoir_theory(case, data) -> tuple[np.ndarray, float, float, list[str]]:
+    """The series Darcy-Forchheimer flux of each flux.csv row under the head difference
+    between ``output.head_gauges`` (head_up - head_down), along the mid-height of the
+    flux window: (q_theory per row, A, B, zones crossed)."""
+    from .physics.porous import series_flux
+
+    fy = case.output.flux_window_y
+    y = 0.5 * (fy[0] + fy[1]) if fy is not None else 0.5 * case.domain.water_depth
+    a, b, names = path_resistances(case, *case.output.head_gauges, y)
+    head = data["head_up"] - data["head_down"]
+    q = np.array([series_flux(a, b, float(dh)) if np.isfinite(dh) else math.nan
+                  for dh in head])
+    return q, a, b, names
+
+
+def _reservoir_seepage(case, data, sel, out) -> dict:
+    """seepage_metrics for a flow between two reservoirs (``output.head_gauges``); the
+    ``hydraulic_gradient`` already in ``out`` is the window's own (its pressure slope)."""
+    theory, a, b, names = reservoir_theory(case, data)
+    sel = sel & np.isfinite(theory)
+    q, q_th = data["q"][sel], theory[sel]
+    head = float(np.mean(data["head_up"][sel] - data["head_down"][sel]))
+    ratio = q / q_th
+    mean_th = float(np.mean(q_th))
+    out.update({
+        "head_difference_m": head, "darcy_resistance_s": a, "forchheimer_resistance_s2_m": b,
+        "darcy_forchheimer_m_s": mean_th, "darcy_only_m_s": head / a if a > 0 else math.nan,
+        "forchheimer_share": b * abs(mean_th) / (a + b * abs(mean_th)) if a + b > 0 else 0.0,
+        "error": abs(out["specific_discharge_m_s"] - mean_th) / abs(mean_th),
+        # the heads fall as the reservoirs drain: the ratio to the theory is what is steady
+        "steadiness_cv": float(np.std(ratio) / abs(np.mean(ratio))),
+        "zone": ", ".join(names), "rows_averaged": int(sel.sum())})
+    return out
+
+
 def seepage_metrics(case, out_dir) -> dict:
     """Measured Darcy flux in ``output.flux_window`` against Darcy-Forchheimer.
+
+    With ``output.head_gauges`` (a flow between two reservoirs) the theory of each row is
+    the flux that the head difference between the gauges drives through the porous zones
+    in series (``reservoir_theory``), and the error compares the means over the rows;
+    without, the steady uniform flux at the window's hydraulic gradient:
 
     flux.csv rows with t >= ``output.flux_after`` are averaged. The hydraulic gradient in
     the window is i = f_x / g - (dp/dx) / (rho g): the body force (the head difference per
@@ -333,6 +400,8 @@ def seepage_metrics(case, out_dir) -> dict:
            "steadiness_cv": float(np.std(q) / abs(np.mean(q))) if np.mean(q) != 0 else math.nan,
            "body_force_gradient": body, "hydraulic_gradient": gradient,
            "rows_averaged": int(sel.sum()), "averaged_from_s": float(t0)}
+    if case.output.head_gauges is not None:
+        return _reservoir_seepage(case, data, sel, out)
     x0, x1 = case.output.flux_window
     cx, cy = 0.5 * (x0 + x1), 0.5 * case.domain.water_depth
     for mat in zone_materials(case, consistent=True):
@@ -606,8 +675,9 @@ def _seepage_lines(case, values: dict) -> list[str]:
 def _seepage_plot(case, out_dir, seep) -> list:
     from .output import plots
     from .output.writers import FLUX_CSV
-    return [plots.plot_seepage(read_csv(Path(out_dir) / FLUX_CSV), seep, case.name,
-                               out_dir)]
+    flux = read_csv(Path(out_dir) / FLUX_CSV)
+    theory = reservoir_theory(case, flux)[0] if case.output.head_gauges is not None else None
+    return [plots.plot_seepage(flux, seep, case.name, out_dir, theory)]
 
 
 def _solitary(case) -> bool:

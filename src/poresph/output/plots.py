@@ -161,13 +161,19 @@ def plot_measured_surfaces(profiles, case_name: str, out_dir, zones=()) -> Path:
     return _save(fig, folder / "measured_surfaces.png")
 
 
-def plot_seepage(flux: dict[str, np.ndarray], seepage: dict, case_name: str, out_dir) -> Path:
-    """The Darcy flux in the window over time, with the steady laws at the measured i."""
+def plot_seepage(flux: dict[str, np.ndarray], seepage: dict, case_name: str, out_dir,
+                 theory=None) -> Path:
+    """The Darcy flux in the window over time, with the steady laws at the measured i, or
+    with ``theory`` (per flux.csv row: a flow between reservoirs whose heads change) that
+    series."""
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.plot(flux["t"], flux["q"] * 1e3, "o-", ms=3, label="ISPH, mean u in the window")
+    if theory is not None:
+        ax.plot(flux["t"], np.asarray(theory) * 1e3, "-k",
+                label="Darcy-Forchheimer in series, at the reservoirs' head difference")
     for key, style, name in (("darcy_forchheimer_m_s", "-", "Darcy-Forchheimer"),
                              ("darcy_only_m_s", "--", "Darcy alone")):
-        if key in seepage:
+        if key in seepage and theory is None:
             ax.axhline(seepage[key] * 1e3, ls=style, color="k" if style == "-" else "0.5",
                        label=f"{name} at i = {seepage['hydraulic_gradient']:.3g}")
     ax.axvspan(seepage["averaged_from_s"], float(flux["t"].max()), color="0.92",

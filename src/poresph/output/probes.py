@@ -124,15 +124,16 @@ class GaugeSampler:
             self.last_eta = np.asarray(last, float)
 
 
-def window_flux(x, y, u, p, surface, n_fluid, x0, x1) -> tuple[float, float, int]:
-    """Seepage measured in the column x0 <= x < x1: (q, dp/dx, count).
+def window_flux(x, y, u, p, surface, n_fluid, x0, x1, y0=-math.inf, y1=math.inf
+                ) -> tuple[float, float, int]:
+    """Seepage measured in the window x0 <= x < x1, y0 <= y < y1: (q, dp/dx, count).
 
     q is the mean horizontal velocity of the water there, the Darcy velocity (specific
     discharge) where particles carry it; dp/dx is the x-slope of the least-squares plane
     p = c0 + c1 x + c2 y through the pressures of the particles not on the free surface.
     """
     xf, yf = x[:n_fluid], y[:n_fluid]
-    inside = (xf >= x0) & (xf < x1)
+    inside = (xf >= x0) & (xf < x1) & (yf >= y0) & (yf < y1)
     count = int(inside.sum())
     if count == 0:
         return math.nan, math.nan, 0

@@ -8,6 +8,8 @@
   format, empty (NaN) columns left out;
 - ``flux.csv`` (only with ``output.flux_window``): ``t,q,dpdx,n`` the Darcy flux [m/s],
   the pressure gradient along x [Pa/m] and the particle count in the window (probes.py);
+  with ``output.head_gauges`` also ``head_up,head_down``, the free-surface heights above
+  the floor at the two gauges [m];
 - ``particles_out.csv``: ``t,id,x,y,u,v``, one row per fluid particle removed because it
   left the domain (numerics/outflow.py): the time, its stable id, its position and
   velocity then [m/s]; rows are added after each step that removed particles.
@@ -35,6 +37,7 @@ CREST_COLUMNS = ("t", "x_crest", "eta_crest", "k_crest")
 SURFACE_COLUMNS = ("t", "x", "eta")
 FLUX_CSV = "flux.csv"
 FLUX_COLUMNS = ("t", "q", "dpdx", "n")
+HEAD_COLUMNS = ("head_up", "head_down")
 PARTICLES_OUT_CSV = "particles_out.csv"
 PARTICLES_OUT_COLUMNS = ("t", "id", "x", "y", "u", "v")
 
@@ -118,7 +121,12 @@ class Observer:
         self.surface = CsvSeries(self.out_dir / SURFACE_CSV, SURFACE_COLUMNS, append)
         self.frames = FrameWriter(self.out_dir, resume=append) if case.output.frames else None
         self.flux_window = case.output.flux_window
-        self.flux = (CsvSeries(self.out_dir / FLUX_CSV, FLUX_COLUMNS, append)
+        fy = case.output.flux_window_y
+        self.flux_window_y = tuple(fy) if fy is not None else (-math.inf, math.inf)
+        hg = case.output.head_gauges
+        self.head_x = np.asarray(hg, float) if hg is not None else None
+        columns = FLUX_COLUMNS + (HEAD_COLUMNS if hg is not None else ())
+        self.flux = (CsvSeries(self.out_dir / FLUX_CSV, columns, append)
                      if self.flux_window is not None else None)
         self.particles_out = CsvSeries(self.out_dir / PARTICLES_OUT_CSV, PARTICLES_OUT_COLUMNS,
                                        append)
@@ -139,8 +147,10 @@ class Observer:
         self.surface.rows((t, xi, ei) for xi, ei in zip(self.probe.x[good], eta[good]))
         if self.flux is not None:
             q, dpdx, count = window_flux(P.x, P.y, P.u, P.p, P.surface, P.n_fluid,
-                                         *self.flux_window)
-            self.flux.row((t, q, dpdx, count))
+                                         *self.flux_window, *self.flux_window_y)
+            heads = (tuple(self.probe.heights(sim, self.head_x))
+                     if self.head_x is not None else ())
+            self.flux.row((t, q, dpdx, count) + heads)
         if self.frames is not None:
             self.frames.write(t, P)
         self.calls += 1

@@ -77,6 +77,22 @@ def darcy_forchheimer_flux(alpha, beta, porosity, gradient, gravity):
     return 2.0 * drive / (alpha + math.sqrt(alpha * alpha + 4.0 * beta * abs(drive)))
 
 
+def series_flux(darcy_resistance, forchheimer_resistance, head):
+    """Steady flux q [m/s] through porous layers in series (the flow normal to the layers,
+    e.g. along a confined aquifer of two media between two reservoirs) under a head
+    difference ``head`` [m]. Continuity carries the same Darcy velocity q through every
+    layer, each layer k of length L_k loses the head of its own steady balance
+    (alpha_k + beta_k |q|) q = n_k g i_k (``darcy_forchheimer_flux``), and the losses add
+    (flow normal to layered media, Bear 1972, Dynamics of Fluids in Porous Media):
+
+        head = A q + B |q| q,   A = sum_k L_k alpha_k / (n_k g),  B = sum_k L_k beta_k / (n_k g)
+
+    (``darcy_resistance`` A [s], ``forchheimer_resistance`` B [s2/m]). Root taken as
+    2 head / (A + sqrt(A^2 + 4 B |head|)), exact also when B = 0."""
+    a, b = darcy_resistance, forchheimer_resistance
+    return 2.0 * head / (a + math.sqrt(a * a + 4.0 * b * abs(head)))
+
+
 def equivalent_permeability(alpha, porosity, kinematic_viscosity):
     """The k_p whose Darcy term n nu / k_p equals alpha (for the log) [m2]."""
     return porosity * kinematic_viscosity / alpha if alpha > 0 else math.inf
