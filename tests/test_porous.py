@@ -8,7 +8,7 @@ import pytest
 
 from poresph.case import CaseError, load_case_text
 from poresph.geometry.zones import polygon_area, rectangle, signed_distance
-from poresph.numerics.porous_field import PorousField, zone_materials
+from poresph.numerics.porous_field import PorousField, drag_update, zone_materials
 from poresph.physics import porous
 
 
@@ -44,7 +44,7 @@ def test_drag_update_relaxes_to_darcy_velocity():
     damp = np.ones(1)
     for _ in range(3000):
         us, vs = u + G * dt, v.copy()
-        porous.drag_update(u, v, us, vs, np.array([alpha]), np.array([beta]), dt, 1, damp)
+        drag_update(u, v, us, vs, np.array([alpha]), np.array([beta]), dt, 1, damp)
         u, v = us, vs
     root = (-alpha + math.sqrt(alpha**2 + 4 * beta * G)) / (2 * beta)
     # the steady state of the lagged implicit update is the Darcy-Forchheimer root itself

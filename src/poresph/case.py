@@ -4,6 +4,11 @@ Every key is documented here with its unit; this module is the single source of 
 for the case schema (docs/cases.md is generated from it by ``poresph keys``).
 Overrides from the command line (``--set a.b=value``) are applied to the raw document
 before validation, so they are checked exactly like keys in the file.
+
+The schema imports plain Python only (pydantic, and numpy for a zone's polygon; the
+modules it reads: physics/closures.py, physics/porous.py, geometry/polygons.py), none of
+numba, scipy, pyamg, matplotlib, h5py, meshio, dask: ``poresph keys`` and the check of a
+case answer before the solver loads (tests/test_startup.py).
 """
 
 from __future__ import annotations
@@ -20,11 +25,27 @@ import tomli_w
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from .physics.closures import CLOSURES
-from .physics.kernels import Kernel
+
+
+# the tank's walls and floor: a row of wall particles and the dummy rows behind it
+# (setup/tank.py builds them; Case.wall_thickness)
+WALL_LAYERS = 1
+DUMMY_LAYERS = 2
 
 
 class CaseError(Exception):
     """A case file or override that cannot be used; the message says what to fix."""
+
+
+class Kernel(enum.Enum):
+    """The smoothing kernels (physics/kernels.py)."""
+
+    CUBIC_SPLINE = "cubic_spline"  # Monaghan & Lattanzio 1985
+    WENDLAND_C2 = "wendland_c2"  # Wendland 1995
+
+    @property
+    def code(self) -> int:
+        return {"cubic_spline": 0, "wendland_c2": 1}[self.value]
 
 
 class PressureGradient(enum.Enum):
@@ -291,7 +312,7 @@ class Zone(_Section):
         if (self.points is None) == (self.x is None or self.y is None):
             raise ValueError("give either x and y (a rectangle) or points (a polygon), not both")
         if self.points is not None:
-            from .geometry.zones import polygon_problem
+            from .geometry.polygons import polygon_problem
             problem = polygon_problem(self.points)
             if problem is not None:
                 raise ValueError(f"points: {problem}")
@@ -300,7 +321,7 @@ class Zone(_Section):
         return self
 
     def polygon(self):
-        from .geometry.zones import rectangle
+        from .geometry.polygons import rectangle
         import numpy as np
         if self.points is not None:
             return np.array(self.points, dtype=float)
@@ -474,7 +495,6 @@ class Case(_Section):
     @property
     def wall_thickness(self) -> float:
         """Thickness of the tank's walls and floor: the wall row and the dummy rows [m]."""
-        from .setup.tank import DUMMY_LAYERS, WALL_LAYERS
         return (WALL_LAYERS + DUMMY_LAYERS) * self.domain.particle_spacing
 
     @property

@@ -29,11 +29,10 @@ from .numerics import shifting as shift
 from .numerics.neighbours import NeighbourList
 from .numerics.outflow import Outflow
 from .numerics.outflow import Outflow
-from .numerics.porous_field import (PorousField, match_interface_pressure,
+from .numerics.porous_field import (PorousField, drag_update, match_interface_pressure,
                                     match_interface_velocity)
 from .physics import fluid
 from .physics.kernels import SUPPORT_RADIUS, lattice_kernel_sum, lattice_position_divergence
-from .physics.porous import drag_update
 from .state import Particles
 
 

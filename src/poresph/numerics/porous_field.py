@@ -5,7 +5,8 @@ fraction phi in [0, 1] (1 inside a zone) and from it
 
     n = 1 - phi (1 - n_w),   alpha = phi alpha_w,   beta = phi beta_w
 
-with the zone's porosity n_w and drag coefficients (physics/porous.py). The paper's
+with the zone's porosity n_w and drag coefficients (physics/porous.py); ``drag_update``
+applies the drag to the predicted velocity u* of the solver's predictor. The paper's
 model uses a sharp phi (inside or not); the volume-averaged model ramps phi linearly
 over a band of width B centred on the zone boundary, so that n varies smoothly and one
 set of equations holds everywhere, for interfaces of any shape.
@@ -103,6 +104,28 @@ class PorousField:
             signed_distance(x, y, n, z.polygon, self._dist)
             _apply_zone(self._dist, n, self.width, self.sharp, z.porosity, z.alpha, z.beta,
                         porosity, self.alpha, self.beta)
+
+
+@njit(cache=True)
+def drag_update(u, v, us, vs, alpha, beta, dt, n_fluid, damp):
+    """Drag factor D = 1 / (1 + dt (alpha + beta |u_t|)) of the implicit update of
+    -alpha u - beta |u| u (|u| lagged at t), applied to u*; stored in ``damp``.
+
+    The solver also multiplies the pressure term of the corrector (and so the PPE
+    coefficient) by D: u_{t+1} = D (u* - dt (n/rho) grad p). At steady state this gives
+    (alpha + beta |u|) u = n g - (n/rho) grad p exactly, whatever dt.
+    """
+    for i in range(n_fluid):
+        a = alpha[i]
+        b = beta[i]
+        if a == 0.0 and b == 0.0:
+            damp[i] = 1.0
+            continue
+        speed = math.sqrt(u[i] * u[i] + v[i] * v[i])
+        f = 1.0 / (1.0 + dt * (a + b * speed))
+        damp[i] = f
+        us[i] *= f
+        vs[i] *= f
 
 
 def describe_zones(zones, model, width, nu, g) -> list[str]:

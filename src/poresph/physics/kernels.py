@@ -10,24 +10,12 @@ F is finite at r = 0 for both kernels, which keeps the compiled sums branch-free
 
 from __future__ import annotations
 
-import enum
 import math
 
 from numba import njit
 
+from ..case import Kernel  # noqa: F401  (sph.kernel: its code picks a kernel below)
 
-class Kernel(enum.Enum):
-    """The kernels a case may choose; ``code`` is what the compiled loops receive."""
-
-    CUBIC_SPLINE = "cubic_spline"
-    WENDLAND_C2 = "wendland_c2"
-
-    @property
-    def code(self) -> int:
-        return _KERNEL_CODES[self]
-
-
-_KERNEL_CODES = {Kernel.CUBIC_SPLINE: 0, Kernel.WENDLAND_C2: 1}
 SUPPORT_RADIUS = 2.0  # both kernels vanish for r >= 2h
 
 

@@ -5,7 +5,8 @@ Every closure is reduced to two coefficients of the momentum equation inside a z
     Du/Dt = -(n/rho) grad p + n g + nu lap u - alpha u - beta |u| u ,
 
 alpha [1/s] the linear (Darcy) drag and beta [1/m] the nonlinear (Forchheimer) drag,
-which is how the solver applies them (``drag_update``).
+which is how the solver applies them (``drag_update`` in numerics/porous_field.py; this
+module is plain Python: the case schema reads it through physics/closures.py).
 
 - Huang et al. 2003 / Van Gent 1995 (the paper): k_p from (18), c_f from (19);
   paper model (17): alpha = n nu / k_p, beta = c_f n^2 / sqrt(k_p);
@@ -20,8 +21,6 @@ which is how the solver applies them (``drag_update``).
 from __future__ import annotations
 
 import math
-
-from numba import njit
 
 REFERENCE_GRAIN = 0.010  # d0 of (18) [m]
 
@@ -81,24 +80,3 @@ def equivalent_permeability(alpha, porosity, kinematic_viscosity):
     """The k_p whose Darcy term n nu / k_p equals alpha (for the log) [m2]."""
     return porosity * kinematic_viscosity / alpha if alpha > 0 else math.inf
 
-
-@njit(cache=True)
-def drag_update(u, v, us, vs, alpha, beta, dt, n_fluid, damp):
-    """Drag factor D = 1 / (1 + dt (alpha + beta |u_t|)) of the implicit update of
-    -alpha u - beta |u| u (|u| lagged at t), applied to u*; stored in ``damp``.
-
-    The solver also multiplies the pressure term of the corrector (and so the PPE
-    coefficient) by D: u_{t+1} = D (u* - dt (n/rho) grad p). At steady state this gives
-    (alpha + beta |u|) u = n g - (n/rho) grad p exactly, whatever dt.
-    """
-    for i in range(n_fluid):
-        a = alpha[i]
-        b = beta[i]
-        if a == 0.0 and b == 0.0:
-            damp[i] = 1.0
-            continue
-        speed = math.sqrt(u[i] * u[i] + v[i] * v[i])
-        f = 1.0 / (1.0 + dt * (a + b * speed))
-        damp[i] = f
-        us[i] *= f
-        vs[i] *= f

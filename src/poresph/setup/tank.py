@@ -18,13 +18,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..case import Advection, Case, WaveKind, WaveLattice
+from ..case import DUMMY_LAYERS, WALL_LAYERS, Advection, Case, WaveKind, WaveLattice
 from ..physics.kernels import lattice_kernel_sum
 from ..state import Kind, Particles
 from .waves import initial_state
-
-WALL_LAYERS = 1
-DUMMY_LAYERS = 2
 
 
 def water_level(case: Case, x: np.ndarray) -> np.ndarray:
