@@ -153,9 +153,6 @@ def _error(message: str) -> None:
 
 def _run(args) -> int:
     from .case import CaseError, load_case
-    from .checkpoint import CheckpointError
-    from .run import OutputDirError, OutputExistsError, run_case
-    from .solver import SimulationStopped
 
     resume_dir = None
     if isinstance(args.resume, str):
@@ -181,6 +178,11 @@ def _run(args) -> int:
         except CaseError as exc:
             _error(str(exc))
             return EXIT_USAGE
+    # the solver and its libraries (numba, scipy, pyamg, ...) load once the case is good
+    from .checkpoint import CheckpointError
+    from .run import OutputDirError, OutputExistsError, run_case
+    from .solver import SimulationStopped
+
     out = resume_dir or (Path(args.out) if args.out else Path("runs") / case.name)
     try:
         run_case(case, out, force=args.force, quiet=args.quiet, resume=resume,
