@@ -21,7 +21,6 @@ import numpy as np
 
 from ..case import Case, WaveTheory, WaveVelocity
 from ..physics import theory
-from ..physics.solitary import boussinesq_solitary_wave, exact_solitary_wave
 
 
 @dataclass(frozen=True)
@@ -42,6 +41,9 @@ class PaperVelocity:
 def wave_theory(amplitude: float, depth: float, gravity: float,
                 kind: WaveTheory = WaveTheory.EXACT, paper_velocity: bool = False):
     """The solitary wave of a theory (module docstring)."""
+    # physics/solitary.py solves with scipy.optimize and scipy.fft: loaded for a wave only
+    from ..physics.solitary import boussinesq_solitary_wave, exact_solitary_wave
+
     build = exact_solitary_wave if kind is WaveTheory.EXACT else boussinesq_solitary_wave
     wave = build(amplitude, depth, gravity)
     return PaperVelocity(wave) if paper_velocity else wave
