@@ -9,16 +9,15 @@ time of each (the machine is shared: the minimum is the figure that repeats) aga
 the target of issue 15. The code run is that of this checkout (``src/`` first on
 PYTHONPATH) with this interpreter (``sys.executable``).
 
-- ``keys``: ``poresph keys`` to its exit.
-- ``bad key`` / ``bad value``: ``poresph run`` of a case file with a misspelt key, and
-  of a good file with ``--set domain.particle_spacing=-0.02``: exit status 2 and a
-  message naming the key (checked), nothing computed.
-- ``run: first step``: ``poresph run cases/solitary_rigid.toml --set
-  domain.particle_spacing=0.02 --set time.end=0.002`` from the process's start to the
-  start of its first time step (imports, case, folder, particles, Simulation); ``run:
-  first step done`` to the end of that step (numba's cached kernels of the step loaded
-  on their first call); ``run: process`` the whole process (the outputs, checkpoint and
-  figures of the end included; no target).
+The rows: ``poresph keys`` to its exit; ``poresph run`` of a case file with a misspelt
+key (bad_key.toml) and of a good one with ``--set domain.particle_spacing=-0.02``, each
+to its exit with status 2 and a message naming the key (checked), nothing computed;
+``poresph run R`` (R = cases/solitary_rigid.toml --set domain.particle_spacing=0.02
+--set time.end=0.002, one step) from the process's start to the start of its first
+time step (imports, case, folder, particles, Simulation, the outputs at t = 0: the
+start-up target), to the end of that step (numba's cached kernels of the step loaded
+on their first call, the multigrid hierarchy built) and to its exit (the outputs,
+checkpoint and figures of the end; no target).
 """
 
 from __future__ import annotations
