@@ -129,14 +129,22 @@ def test_restart_after_ctrl_c_equals_uninterrupted_run(stepping, tmp_path, monke
     assert len(ckpt.list_checkpoints(out)) == ckpt.KEEP
 
 
+def _step_of(path: Path) -> int:
+    """The step of a checkpoint, -1 when the running process removed it (it keeps only
+    the newest) between the listing and the reading: a busy machine hit that race."""
+    try:
+        return ckpt.read(path).step_count
+    except ckpt.CheckpointError:
+        return -1
+
+
 def _run_until_checkpoint_then_kill(cmd, out: Path, after: int) -> None:
     proc = subprocess.Popen(cmd, env=_env(), stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline and proc.poll() is None:
-            done = [p for p in ckpt.list_checkpoints(out) if ckpt.read(p).step_count >= after]
-            if done:
+            if any(_step_of(p) >= after for p in ckpt.list_checkpoints(out)):
                 break
             time.sleep(0.02)
         assert proc.poll() is None, f"the run ended before it was killed: {proc.stderr.read()}"
