@@ -236,3 +236,77 @@ def test_rigid_bed_reference_and_its_ratio_against_the_theory():
     assert mre == pytest.approx(0.0, abs=1e-12) and series["x"].size == 20
     mre, _ = wave_height_mre_vs_rigid(case, rigid, rigid)  # no damping at all
     assert mre == pytest.approx(np.mean((1 - theory[1:]) / theory[1:]), rel=1e-12)
+
+
+def _interface_lattice(dr=0.01, top=0.2, lift=0.3):
+    """Two porous rows under y = top and three water rows over it, the first water row
+    lift * dr above the top (inside the half layer [top, top + B/2) for B = dr)."""
+    from poresph.numerics.neighbours import NeighbourList
+    xs = np.arange(10) * dr + dr / 2
+    ys = [top - 1.5 * dr, top - 0.5 * dr, top + lift * dr, top + (lift + 1) * dr,
+          top + (lift + 2) * dr]
+    x, y = (a.ravel().copy() for a in np.meshgrid(xs, ys))
+    nl = NeighbourList(2.6 * dr, 0.0, x.size, x.size)
+    nl.update(x, y)
+    return x, y, (nl.ptr, nl.idx)
+
+
+def test_interface_velocity_matching_22_23_sets_the_upper_half_layer():
+    """(22)-(23): each water particle of the upper half layer takes n_w times the velocity
+    of the porous particle straight under it; the others keep theirs."""
+    from poresph.numerics.porous_field import match_interface_velocity
+    dr, top, n_w = 0.01, 0.2, 0.39
+    x, y, pairs = _interface_lattice(dr, top)
+    rng = np.random.default_rng(3)
+    us, vs = rng.normal(size=x.size), rng.normal(size=x.size)
+    u0, v0 = us.copy(), vs.copy()
+    partner = np.full(x.size, -1, np.int64)
+    match_interface_velocity(x, y, us, vs, x.size, pairs, top, 0.0, 1.0, n_w, dr, dr,
+                             partner)
+    layer = (y >= top) & (y < top + dr / 2)
+    assert layer.sum() == 10 and np.all(partner[layer] >= 0) and np.all(partner[~layer] < 0)
+    j = partner[layer]
+    assert np.allclose(x[j], x[layer]) and np.allclose(y[j], top - dr / 2)  # straight under
+    assert np.allclose(us[layer], n_w * u0[j]) and np.allclose(vs[layer], n_w * v0[j])
+    assert np.array_equal(us[~layer], u0[~layer]) and np.array_equal(vs[~layer], v0[~layer])
+    # outside [x0, x1] nothing is matched
+    partner[:] = -1
+    match_interface_velocity(x, y, u0.copy(), v0.copy(), x.size, pairs, top, 0.5, 1.0, n_w,
+                             dr, dr, partner)
+    assert np.all(partner[layer & (x < 0.5)] < 0) and np.all(partner[layer & (x > 0.5)] >= 0)
+
+
+def test_interface_pressure_matching_24_copies_p_with_the_viscous_jump():
+    """(24): p_w = p_p + 2 mu (dv_w/dy - dv_p/dy) at each matched water particle (the
+    derivatives the SPH sums of the function's own _dvdy), nothing elsewhere."""
+    from poresph.numerics.porous_field import (_dvdy, match_interface_pressure,
+                                               match_interface_velocity)
+    from poresph.case import Kernel
+    dr, top, mu = 0.01, 0.2, 1e-3
+    x, y, pairs = _interface_lattice(dr, top)
+    n = x.size
+    partner = np.full(n, -1, np.int64)
+    match_interface_velocity(x, y, np.zeros(n), np.zeros(n), n, pairs, top, 0.0, 1.0, 0.39,
+                             dr, dr, partner)
+    mass, rho = np.full(n, 1000 * dr * dr), np.full(n, 1000.0)
+    surface = np.zeros(n, np.bool_)
+    kernel, h = Kernel.WENDLAND_C2.code, 1.3 * dr
+    p = 1000 * 9.81 * (0.5 - y)
+    v = 0.3 * y
+    p1 = p.copy()
+    match_interface_pressure(x, y, v, p1, mass, rho, mu, n, pairs, h, kernel, partner, surface)
+    m = partner >= 0
+    expected = p[partner[m]] + 2 * mu * np.array(
+        [_dvdy(i, x, y, v, mass, rho, pairs[0], pairs[1], h, kernel)
+         - _dvdy(j, x, y, v, mass, rho, pairs[0], pairs[1], h, kernel)
+         for i, j in zip(np.flatnonzero(m), partner[m])])
+    assert np.allclose(p1[m], expected, rtol=0, atol=1e-9)
+    assert np.array_equal(p1[~m], p[~m])
+    # the copy carries the porous particle's pressure, rho g dy above hydrostatic: the
+    # paper's (24) has no hydrostatic offset (on P, the piezometric pressure, it does)
+    assert np.allclose(p1[m] - p[m], 1000 * 9.81 * (y[m] - y[partner[m]]), rtol=1e-3)
+    # a surface particle is never matched
+    surface[:] = True
+    p2 = p.copy()
+    match_interface_pressure(x, y, v, p2, mass, rho, mu, n, pairs, h, kernel, partner, surface)
+    assert np.array_equal(p2, p)
