@@ -56,6 +56,10 @@ def test_reference_run_is_the_rigid_floor_and_its_ratio_is_reported(porous_run, 
     assert m["wave_height_mre_vs_rigid"] == pytest.approx(mre, rel=1e-12)
     assert m["wave_height_ratio_vs_rigid_end"] == pytest.approx(series["model"][-1])
     assert series["x"].size >= 10
+    # the energy balance of the nonlinear wave over the whole bed damps less than (27)-(28)
+    assert 0.95 < m["wave_height_ratio_vs_rigid_theory_end"] < m[
+        "wave_height_ratio_energy_theory_end"] < 1.0
+    assert m["wave_height_mre_vs_rigid_energy"] < 0.05
 
 
 def _bed_damping(porous_run, rigid_run):

@@ -321,3 +321,43 @@ def test_amplitude_limits(monkeypatch):
     monkeypatch.setattr(sw, "_solve", lambda eps: near)   # the warning, not the solve
     with pytest.warns(UserWarning, match="highest wave"):
         exact_solitary_wave(0.77 * 0.2, 0.2)
+
+
+# --- the damping over a porous bed from the energy balance -------------------------------
+
+KH = 0.1000  # hydraulic conductivity of the paper's bed, k_p g / nu [m/s]
+
+
+def test_energy_balance_in_the_long_wave_limit_is_the_damping_theory_27_28():
+    """With the first-order wave, its hydrostatic bottom pressure and a thin bed the
+    energy balance is (27)-(28) (its 0.4 = 2/5 from E = (4/3) rho g H^2 / k and
+    int eta_x^2 = (16/15) H^2 k): the loss over 2 m within 3 % of (27)-(28)'s at
+    a/d = 0.05 (where (28)'s c0 and the wave's celerity agree)."""
+    x = np.array([1.0, 2.0])
+    model = theory.damped_height_ratio_energy(x, 0.01, 0.2, 0.2, KH, 9.81,
+                                              exact_pressure=False, thin_bed=True,
+                                              build=boussinesq_solitary_wave)
+    ref = theory.damped_height_ratio(x, 0.01, 0.2, 0.2, KH, 9.81)
+    assert np.allclose(1 - model, 1 - ref, rtol=0.03), (model, ref)
+    # the loss is linear in the conductivity while it is small
+    half = theory.damped_height_ratio_energy(x, 0.01, 0.2, 0.2, KH / 2, 9.81,
+                                             exact_pressure=False, thin_bed=True,
+                                             build=boussinesq_solitary_wave)
+    assert np.allclose(1 - half, 0.5 * (1 - model), rtol=0.02)
+
+
+def test_a_thick_bed_and_the_nonlinear_bottom_pressure_damp_less():
+    """The bed's full thickness (tanh(k h_p) < k h_p) and the fully nonlinear wave's
+    bottom pressure (it varies along the bed more slowly than rho g eta) each lower the
+    damping; a thin bed (h_p = d / 20) is the thin-bed formula's within 2 %."""
+    x = np.array([2.1])
+    args = (0.06, 0.2, 0.2, KH, 9.81)
+    thin = 1 - theory.damped_height_ratio_energy(x, *args, exact_pressure=False, thin_bed=True)
+    full = 1 - theory.damped_height_ratio_energy(x, *args, exact_pressure=False)
+    exact = 1 - theory.damped_height_ratio_energy(x, *args)
+    assert exact < full < thin
+    assert 0.02 < exact < 0.045  # the paper's case: 3.2 % over 2.1 m ((27)-(28): 7.3 %)
+    sheet = (0.06, 0.2, 0.01, KH, 9.81)
+    a = 1 - theory.damped_height_ratio_energy(x, *sheet, exact_pressure=False, thin_bed=True)
+    b = 1 - theory.damped_height_ratio_energy(x, *sheet, exact_pressure=False)
+    assert b == pytest.approx(a, rel=0.02)

@@ -685,13 +685,27 @@ def _reference(case, out_dir) -> tuple[dict, dict]:
     if series:
         m.update(wave_height_ratio_vs_rigid_end=float(series["model"][-1]),
                  reference_crest_height_error_max=ref_metrics.get("crest_height_error_max"))
+        # against the energy balance of the fully nonlinear wave over the bed's whole
+        # thickness (physics/theory.py), which drops (27)-(28)'s long-wave assumptions
+        from .physics.theory import damped_height_ratio_energy
+        _, _, h_p, k_h = porous_bed(case)
+        energy = damped_height_ratio_energy(series["x"], case.wave.amplitude,
+                                            case.wave_depth, h_p, k_h, case.fluid.gravity)
+        series["energy_theory"] = energy
+        m.update(wave_height_mre_vs_rigid_energy=float(
+                     np.mean(np.abs(series["model"] - energy) / energy)),
+                 wave_height_ratio_vs_rigid_theory_end=float(series["theory"][-1]),
+                 wave_height_ratio_energy_theory_end=float(energy[-1]))
     return m, series
 
 
 def _reference_lines(case, values: dict) -> list[str]:
     return ["  H over the bed / H over a rigid floor (reference_rigid_bed/) vs (27)-(28): "
             f"mean relative error {fmt(values['wave_height_mre_vs_rigid'])}; at the last "
-            f"time {fmt(values.get('wave_height_ratio_vs_rigid_end'))}"]
+            f"time {fmt(values.get('wave_height_ratio_vs_rigid_end'))} ((27)-(28) "
+            f"{fmt(values.get('wave_height_ratio_vs_rigid_theory_end'))}, the energy balance of the "
+            f"nonlinear wave {fmt(values.get('wave_height_ratio_energy_theory_end'))}; mean "
+            f"relative error against the latter {fmt(values.get('wave_height_mre_vs_rigid_energy'))})"]
 
 
 def _surface(case, out_dir) -> tuple[dict, list]:
@@ -781,7 +795,9 @@ VALIDATIONS = (
                lambda case: case.output.reference_run != "none", _reference,
                _reference_lines,
                lambda m: [("H/H_rigid vs (27)-(28), mean rel. error",
-                           m["wave_height_mre_vs_rigid"], "0.015")]),
+                           m["wave_height_mre_vs_rigid"], "0.015"),
+                          ("H/H_rigid vs energy balance, mean rel. error",
+                           m.get("wave_height_mre_vs_rigid_energy"), "-")]),
     Validation("comparison with the measured surface",
                lambda case: bool(case.output.measured_surface), _surface, _surface_lines,
                lambda m: [("free surface vs measured, MAE [m]", m["surface_mae_m"]["overall"],
