@@ -699,6 +699,16 @@ def _reference(case, out_dir) -> tuple[dict, dict]:
     return m, series
 
 
+def _reference_plot(case, out_dir, series) -> list:
+    if not series:
+        return []
+    from .output import plots
+    folder = Path(out_dir) / plots.PLOT_DIR
+    folder.mkdir(parents=True, exist_ok=True)
+    return [plots.plot_damping_vs_rigid(series, case.name,
+                                        folder / "fig10b_wave_height_vs_rigid.png")]
+
+
 def _reference_lines(case, values: dict) -> list[str]:
     return ["  H over the bed / H over a rigid floor (reference_rigid_bed/) vs (27)-(28): "
             f"mean relative error {fmt(values['wave_height_mre_vs_rigid'])}; at the last "
@@ -797,7 +807,8 @@ VALIDATIONS = (
                lambda m: [("H/H_rigid vs (27)-(28), mean rel. error",
                            m["wave_height_mre_vs_rigid"], "0.015"),
                           ("H/H_rigid vs energy balance, mean rel. error",
-                           m.get("wave_height_mre_vs_rigid_energy"), "-")]),
+                           m.get("wave_height_mre_vs_rigid_energy"), "-")],
+               _reference_plot),
     Validation("comparison with the measured surface",
                lambda case: bool(case.output.measured_surface), _surface, _surface_lines,
                lambda m: [("free surface vs measured, MAE [m]", m["surface_mae_m"]["overall"],

@@ -142,6 +142,25 @@ def plot_damping(series: dict, case_name: str, path: Path) -> Path:
     return _save(fig, path)
 
 
+def plot_damping_vs_rigid(series: dict, case_name: str, path: Path) -> Path:
+    """H over the bed / H over the rigid floor of the reference run, along the bed, with
+    (27)-(28) and the energy balance of the nonlinear wave (physics/theory.py)."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    order = np.argsort(series["x"])
+    x = series["x"][order]
+    ax.plot(x, series["model"][order], "o", ms=4, label="ISPH: H / H_rigid")
+    ax.plot(x, series["theory"][order], "-", label="(27)-(28)")
+    if "energy_theory" in series:
+        ax.plot(x, series["energy_theory"][order], "--",
+                label="energy balance, nonlinear wave, whole bed")
+    ax.set_xlabel("x from the start of the bed [m]")
+    ax.set_ylabel("$H / H_{rigid}$")
+    ax.set_ylim(0.85, 1.05)
+    ax.set_title(f"{case_name}: the bed's damping against the rigid-floor run")
+    ax.legend()
+    return _save(fig, path)
+
+
 def plot_measured_surfaces(profiles, case_name: str, out_dir, zones=()) -> Path:
     """Measured free surfaces (points) over the model's (lines) at each time."""
     folder = _plot_dir(out_dir)
