@@ -181,6 +181,11 @@ class Simulation:
         self.grad_flux = sph.pressure_gradient is PressureGradient.CORRECTED
         self.shift_law = (shift.LAW_VELOCITY if sph.shifting_law is ShiftingLaw.VELOCITY
                           else shift.LAW_FIXED)
+        # fused passes over the neighbour lists (the same sums, bit for bit): rho* with the
+        # divergence-rule surface flags; the correction matrices with the divergence of
+        # u* (when the source takes it) and the surface band
+        self._fused_surface = sph.free_surface is FreeSurfaceRule.DIVERGENCE
+        self._fused_divergence = pp.source in (PPESource.DIVERGENCE_FREE, PPESource.MIXED)
 
     # -- time step -------------------------------------------------------------
     def choose_dt(self, until: float | None = None) -> float:
@@ -295,15 +300,29 @@ class Simulation:
         particle (unknown, Dirichlet, excluded) and the Dirichlet values."""
         P, nf = self.P, self.P.n_fluid
         pos, pairs = (self.xs, self.ys), self.pairs
-        fluid.density_summation(self.xs, self.ys, P.mass, self.n_unknowns, nf, pairs, self.h,
-                                self.kernel, self.rho_star, self.rho_fixed)
-        self._detect(pos, pairs)
+        if self._fused_surface:
+            fs.density_and_divergence_surface(
+                pos, pairs, P.mass, self.vol, self.n_unknowns, nf, self.h, self.kernel,
+                self.full_divergence, self.case.sph.surface_threshold, self.rho_star,
+                self.rho_fixed, P.surface)
+        else:
+            fluid.density_summation(self.xs, self.ys, P.mass, self.n_unknowns, nf, pairs,
+                                    self.h, self.kernel, self.rho_star, self.rho_fixed)
+            self._detect(pos, pairs)
         self._dry_walls(pos, pairs)
         fs.dummies_follow_walls(P.wall_of_dummy, P.n_rows, P.surface)
-        operators.correction_matrices(pos, pairs, self.vol, nf, P.surface, self.h, self.kernel,
-                                      *self.lmat, self.gcx, self.gcy, self.colour,
-                                      self.corrected)
-        fs.surface_band(pairs, nf, P.surface, self.band)
+        if self._fused_divergence:
+            # the fixed particles' velocities first: the fused pass takes div u* too
+            self._wall_velocities(pos, pairs)
+            operators.correction_matrices_divergence(
+                pos, pairs, self.vol, self.ue, self.ve, nf, P.surface, self.h, self.kernel,
+                *self.lmat, self.gcx, self.gcy, self.colour, self.corrected, self.div,
+                self.band)
+        else:
+            operators.correction_matrices(pos, pairs, self.vol, nf, P.surface, self.h,
+                                          self.kernel, *self.lmat, self.gcx, self.gcy,
+                                          self.colour, self.corrected)
+            fs.surface_band(pairs, nf, P.surface, self.band)
         st = self.status
         st[:] = ppe.UNKNOWN
         st[nf:][P.surface[nf:]] = ppe.EXCLUDED
@@ -343,9 +362,8 @@ class Simulation:
         pos, pairs = (self.xs, self.ys), self.pairs
         part = (self.vol, self.lap_scale, self.coef)
         with self.timers("rest"):
-            operators.wall_velocities(pos, pairs, self.us, self.vs, nf, P.n, P.surface,
-                                      (P.normal_x, P.normal_y), P.wall_of_dummy, self.dr,
-                                      self.h, self.kernel, self.ue, self.ve, self.wall_slope)
+            if not self._fused_divergence:  # (else in _free_surface)
+                self._wall_velocities(pos, pairs)
             self._fluid_source(pos, pairs, dt)
             self._wall_source(pos, pairs, part, dt)
         with self.timers("ppe_assembly"):
@@ -405,10 +423,18 @@ class Simulation:
         self.piezo -= rho0 * b[1] * self.ys
         self.piezo += P.p
 
+    def _wall_velocities(self, pos, pairs) -> None:
+        P = self.P
+        operators.wall_velocities(pos, pairs, self.us, self.vs, P.n_fluid, P.n, P.surface,
+                                  (P.normal_x, P.normal_y), P.wall_of_dummy, self.dr, self.h,
+                                  self.kernel, self.ue, self.ve, self.wall_slope)
+
     def _source_divergence(self, pos, pairs, dt) -> None:
         P = self.P
-        operators.corrected_divergence(pos, pairs, self.vol, self.ue, self.ve, P.n_fluid,
-                                       P.surface, self.h, self.kernel, self.lmat, self.div)
+        if not self._fused_divergence:  # (else div came with the correction matrices)
+            operators.corrected_divergence(pos, pairs, self.vol, self.ue, self.ve,
+                                           P.n_fluid, P.surface, self.h, self.kernel,
+                                           self.lmat, self.div)
         ppe.divergence_source(self.div, dt, P.n_fluid, self.status, self.rhs)
 
     def _source_mixed(self, pos, pairs, dt) -> None:

@@ -36,7 +36,7 @@ import math
 
 from numba import njit, prange
 
-from ..physics.kernels import kernel_gradient_factor
+from ..physics.kernels import kernel_gradient_factor, kernel_value
 
 
 @njit(cache=True, parallel=True)
@@ -140,3 +140,48 @@ def surface_pressure(gc, acc, body, n_fluid, surface, delta, rho0, offset, p):
         ny = -gcy[i] / g
         push = (ax[i] - bx) * nx + (ay[i] - by) * ny
         p[i] = rho0 * delta[i] * push if push > 0.0 else 0.0
+
+
+@njit(cache=True, parallel=True)
+def density_and_divergence_surface(pos, pairs, mass, vol, n_rows, n_fluid, h, kernel, full,
+                                   threshold, rho, rho_fixed, surface):
+    """physics/fluid.py density_summation and divergence_surface in one pass over the
+    neighbour lists (both read the same positions and pairs): rho* and its fixed part for
+    rows < n_rows, the divergence-rule surface flags for the fluid. Each sum takes its
+    terms in the same order and form as in the two separate kernels, so the results are
+    the same bit for bit; the pair loop and the distances are shared."""
+    x, y = pos
+    ptr, idx = pairs
+    w0 = kernel_value(0.0, h, kernel)
+    for i in prange(n_rows):
+        s = 0.0
+        b = 0.0
+        df = 0.0
+        db = 0.0
+        fluid_row = i < n_fluid
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            r = math.sqrt((x[i] - x[j]) ** 2 + (y[i] - y[j]) ** 2)
+            wj = mass[j] * kernel_value(r, h, kernel)
+            if j < n_fluid:
+                s += wj
+            else:
+                b += wj
+            if fluid_row:
+                dx = x[i] - x[j]
+                dy = y[i] - y[j]
+                r2 = dx * dx + dy * dy
+                c = -vol[j] * r2 * kernel_gradient_factor(math.sqrt(r2), h, kernel)
+                if j < n_fluid:
+                    df += c
+                else:
+                    db += c
+        if fluid_row:
+            s += mass[i] * w0
+        else:
+            b += mass[i] * w0
+        rho[i] = s + b
+        rho_fixed[i] = b
+        if fluid_row:
+            room = max(full[i] - db, 0.1 * full[i])
+            surface[i] = df < threshold * room

@@ -137,6 +137,66 @@ def correction_matrices(pos, pairs, vol, n_fluid, dry, h, kernel, lxx, lxy, lyy,
 
 
 @njit(cache=True, parallel=True)
+def correction_matrices_divergence(pos, pairs, vol, u, v, n_fluid, dry, h, kernel, lxx, lxy,
+                                   lyy, gcx, gcy, colour, corrected, div, band):
+    """correction_matrices, corrected_divergence (of (u, v), the fixed particles'
+    velocities from wall_velocities already in them) and freesurface.surface_band in one
+    pass over the fluid's neighbour lists: the three skip the same dry fixed particles,
+    the divergence takes L_i of its own row, formed at the end of the row's loop, and the
+    band reads the surface flags set before. Each sum takes its terms in the same order
+    and form as in the separate kernels, so the results are the same bit for bit."""
+    x, y = pos
+    ptr, idx = pairs
+    w0 = kernel_value(0.0, h, kernel)
+    for i in prange(n_fluid):
+        mxx = 0.0
+        mxy = 0.0
+        myy = 0.0
+        cx = 0.0
+        cy = 0.0
+        c = vol[i] * w0
+        a = 0.0  # sum V (u_j - u_i) F dx, ... (corrected_divergence)
+        b = 0.0
+        e = 0.0
+        d = 0.0
+        near = dry[i]
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            if j < n_fluid and dry[j]:
+                near = True
+            if j >= n_fluid and dry[j]:
+                continue
+            dx = x[i] - x[j]
+            dy = y[i] - y[j]
+            r = math.sqrt(dx * dx + dy * dy)
+            c += vol[j] * kernel_value(r, h, kernel)
+            vf = vol[j] * kernel_gradient_factor(r, h, kernel)
+            mxx -= vf * dx * dx
+            mxy -= vf * dx * dy
+            myy -= vf * dy * dy
+            cx += vf * dx
+            cy += vf * dy
+            du = (u[j] - u[i]) * vf  # (the same vf as corrected_divergence's)
+            dv = (v[j] - v[i]) * vf
+            a += du * dx
+            b += du * dy
+            e += dv * dx
+            d += dv * dy
+        li_xx, li_xy, li_yy = _inverse(mxx, mxy, myy,
+                                       MAX_SURFACE_GAIN if dry[i] else MAX_INTERIOR_GAIN)
+        lxx[i] = li_xx
+        lxy[i] = li_xy
+        lyy[i] = li_yy
+        det = mxx * myy - mxy * mxy
+        corrected[i] = det > MIN_DETERMINANT and mxx > 0.0
+        gcx[i] = cx
+        gcy[i] = cy
+        colour[i] = c
+        div[i] = li_xx * a + li_xy * b + li_xy * e + li_yy * d
+        band[i] = near
+
+
+@njit(cache=True, parallel=True)
 def corrected_gradient(pos, pairs, vol, f, n_fluid, dry, h, kernel, lmat, coef, harmonic,
                        splash, gx, gy):
     """The flux c grad f_i at the fluid particles, consistent across a jump of the
