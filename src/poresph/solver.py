@@ -118,6 +118,7 @@ class Simulation:
         self.band = np.zeros(n, np.bool_)
         self.div = np.zeros(n)
         self.rhs = np.zeros(self.n_unknowns)
+        self._assembly = ppe.AssemblyWorkspace()  # the PPE matrix's arrays
         self.lxx, self.lxy, self.lyy = operators.empty_matrices(n)  # L: water and wet walls
         self.corrected = np.ones(n, np.bool_)  # L could be formed (not a splash)
         self.gcx, self.gcy = np.zeros(n), np.zeros(n)
@@ -377,13 +378,14 @@ class Simulation:
             corr = (nf if self.case.ppe.laplacian_correction else 0, self.gx, self.gy)
             mat = ppe.assemble(pos, pairs, part, nu, nf, self.status, self.pd, self.h,
                                self.kernel, 1.0, self.diag_scale, self.wall_map,
-                               corr, self.rhs, harmonic=self.case.ppe.harmonic_mean)
+                               corr, self.rhs, harmonic=self.case.ppe.harmonic_mean,
+                               work=self._assembly)
         with self.timers("ppe_solve"):
             unknown = self.status[:nu] == ppe.UNKNOWN
             x0 = np.where(unknown, self.piezo[:nu] - ref, 0.0)
             # below this residual a pressure error is under tol rho0 |b| dr: round-off
             floor = (self.case.ppe.tolerance * self.rho0 * float(np.hypot(*self.body))
-                     * self.dr * float(np.linalg.norm(mat.diagonal())))
+                     * self.dr * float(np.linalg.norm(ppe.assembled_diagonal(mat, self.wall_map))))
             p_new, stats = self.solver.solve(mat, self.rhs, x0, atol=floor, first_fixed=nf)
             p_new = np.where(unknown, p_new, self.pd[:nu])
             p_new += ref

@@ -136,8 +136,34 @@ def _fill_rows(pos, pairs, part, n_rows, n_fluid, status, pd, h, kernel, kappa, 
         rhs[i] += extra
 
 
+class AssemblyWorkspace:
+    """Arrays ``assemble`` fills, kept from call to call (a run's matrix of 20k rows is
+    about 6 MB, which numpy otherwise takes from and gives back to the system every
+    step). The matrix ``assemble`` returns is a view of them: it is valid until the next
+    call with the same workspace."""
+
+    def __init__(self):
+        self.counts = np.empty(0, np.int64)
+        self.ptr = np.empty(0, np.int64)
+        self.idx = np.empty(0, np.int32)
+        self.val = np.empty(0, np.float64)
+
+    def rows(self, n_rows):
+        if self.counts.shape[0] != n_rows:
+            self.counts = np.empty(n_rows, np.int64)
+            self.ptr = np.zeros(n_rows + 1, np.int64)
+        return self.counts, self.ptr
+
+    def entries(self, nnz):
+        if self.idx.shape[0] < nnz:
+            size = int(1.25 * nnz) + 16  # room for the next steps' growth
+            self.idx = np.empty(size, np.int32)
+            self.val = np.empty(size, np.float64)
+        return self.idx[:nnz], self.val[:nnz]
+
+
 def assemble(pos, pairs, part, n_rows, n_fluid, status, pd, h, kernel, kappa, diag_scale,
-             wall_of_dummy, corr, rhs, harmonic=False):
+             wall_of_dummy, corr, rhs, harmonic=False, work=None):
     """CSR matrix of the flipped operator over the first n_rows particles; ``rhs`` holds
     the source on entry and gets the Dirichlet and correction terms (and the Dirichlet
     rows' values).
@@ -146,20 +172,37 @@ def assemble(pos, pairs, part, n_rows, n_fluid, status, pd, h, kernel, kappa, di
     first-order correction for rows < n_corr with the previous gradient of P. Each row
     holds its diagonal first, then the neighbours in neighbour-list order: the columns
     are not sorted (sorting took two thirds of the fill); the compiled kernels do not
-    need it, and the multigrid set-up sorts a copy (MultigridPreconditioner)."""
-    counts = np.empty(n_rows, np.int64)
+    need it, and the multigrid set-up sorts a copy (MultigridPreconditioner).
+    ``work`` (an AssemblyWorkspace): the arrays to fill, reused; the matrix is then a view
+    of them, valid until the next call with it."""
+    if work is None:
+        counts = np.empty(n_rows, np.int64)
+        a_ptr = np.zeros(n_rows + 1, np.int64)
+    else:
+        counts, a_ptr = work.rows(n_rows)
     _count_row_entries(n_rows, pairs[0], pairs[1], status, wall_of_dummy, counts)
-    a_ptr = np.zeros(n_rows + 1, np.int64)
     np.cumsum(counts, out=a_ptr[1:])
     nnz = int(a_ptr[-1])
-    a_idx = np.empty(nnz, np.int32)
-    a_val = np.empty(nnz, np.float64)
+    if work is None:
+        a_idx = np.empty(nnz, np.int32)
+        a_val = np.empty(nnz, np.float64)
+    else:
+        a_idx, a_val = work.entries(nnz)
     _fill_rows(pos, pairs, part, n_rows, n_fluid, status, pd, h, kernel, kappa, harmonic,
                diag_scale, wall_of_dummy, corr, rhs, a_ptr, a_idx, a_val)
     mat = sp.csr_matrix((a_val, a_idx, a_ptr), shape=(n_rows, n_rows))
     if wall_of_dummy.shape[0]:
         mat.sum_duplicates()  # (sorts the rows as well)
     return mat
+
+
+def assembled_diagonal(mat, wall_of_dummy):
+    """The diagonal of the matrix ``assemble`` returned for ``wall_of_dummy``: each row's
+    first entry (scipy's search of the rows took 0.4-1 ms a step at 20k rows), unless its
+    rows were merged and sorted (mirror walls)."""
+    if wall_of_dummy.shape[0]:
+        return mat.diagonal()
+    return mat.data[mat.indptr[:-1]]
 
 
 @njit(cache=True)
