@@ -45,46 +45,58 @@ def _bin_particles(x, y, xmin, ymin, cell_size, ncx, ncy):
     return cell_of, cell_start, order
 
 
+@njit(cache=True)
+def _gather(x, y, order, xo, yo):
+    """The coordinates in cell order, xo[k] = x[order[k]]: the passes below then read each
+    cell's particles from consecutive memory (the same values, so the same lists)."""
+    for k in range(order.shape[0]):
+        j = order[k]
+        xo[k] = x[j]
+        yo[k] = y[j]
+
+
 @njit(cache=True, parallel=True)
-def _count(x, y, radius2, n_rows, cell_of, cell_start, order, ncx, ncy, counts):
+def _count(x, y, xo, yo, radius2, n_rows, cell_of, cell_start, order, ncx, ncy, counts):
+    """Neighbours of each row. A row of three cells is one run of ``order`` (cells are
+    numbered along x), scanned in one loop; the test is added, not branched on (whether
+    a candidate is a neighbour is a coin toss the branch predictor loses)."""
     for i in prange(n_rows):
         c = cell_of[i]
         cx = c % ncx
         cy = c // ncx
         xi = x[i]
         yi = y[i]
+        ox0 = max(cx - 1, 0)
+        ox1 = min(cx + 2, ncx)
         cnt = 0
         for oy in range(max(cy - 1, 0), min(cy + 2, ncy)):
-            for ox in range(max(cx - 1, 0), min(cx + 2, ncx)):
-                cc = oy * ncx + ox
-                for k in range(cell_start[cc], cell_start[cc + 1]):
-                    j = order[k]
-                    dx = xi - x[j]
-                    dy = yi - y[j]
-                    if j != i and dx * dx + dy * dy < radius2:
-                        cnt += 1
+            for k in range(cell_start[oy * ncx + ox0], cell_start[oy * ncx + ox1]):
+                dx = xi - xo[k]
+                dy = yi - yo[k]
+                cnt += (dx * dx + dy * dy < radius2) & (order[k] != i)
         counts[i] = cnt
 
 
 @njit(cache=True, parallel=True)
-def _fill(x, y, radius2, n_rows, cell_of, cell_start, order, ncx, ncy, ptr, idx):
+def _fill(x, y, xo, yo, radius2, n_rows, cell_of, cell_start, order, ncx, ncy, ptr, idx):
+    """The lists, in the same candidate order as _count."""
     for i in prange(n_rows):
         c = cell_of[i]
         cx = c % ncx
         cy = c // ncx
         xi = x[i]
         yi = y[i]
+        ox0 = max(cx - 1, 0)
+        ox1 = min(cx + 2, ncx)
         pos = ptr[i]
         for oy in range(max(cy - 1, 0), min(cy + 2, ncy)):
-            for ox in range(max(cx - 1, 0), min(cx + 2, ncx)):
-                cc = oy * ncx + ox
-                for k in range(cell_start[cc], cell_start[cc + 1]):
-                    j = order[k]
-                    dx = xi - x[j]
-                    dy = yi - y[j]
-                    if j != i and dx * dx + dy * dy < radius2:
-                        idx[pos] = j
-                        pos += 1
+            for k in range(cell_start[oy * ncx + ox0], cell_start[oy * ncx + ox1]):
+                j = order[k]
+                dx = xi - xo[k]
+                dy = yi - yo[k]
+                if j != i and dx * dx + dy * dy < radius2:
+                    idx[pos] = j
+                    pos += 1
 
 
 def cell_list_neighbours(x, y, radius, n_rows=None):
@@ -99,13 +111,16 @@ def cell_list_neighbours(x, y, radius, n_rows=None):
     ncx = max(int((xmax - xmin) / radius) + 1, 1)
     ncy = max(int((ymax - ymin) / radius) + 1, 1)
     cell_of, cell_start, order = _bin_particles(x, y, xmin, ymin, radius, ncx, ncy)
+    xo = np.empty(n)
+    yo = np.empty(n)
+    _gather(x, y, order, xo, yo)
     counts = np.empty(n_rows, np.int64)
     r2 = radius * radius
-    _count(x, y, r2, n_rows, cell_of, cell_start, order, ncx, ncy, counts)
+    _count(x, y, xo, yo, r2, n_rows, cell_of, cell_start, order, ncx, ncy, counts)
     ptr = np.zeros(n_rows + 1, np.int64)
     np.cumsum(counts, out=ptr[1:])
     idx = np.empty(ptr[-1], np.int32)
-    _fill(x, y, r2, n_rows, cell_of, cell_start, order, ncx, ncy, ptr, idx)
+    _fill(x, y, xo, yo, r2, n_rows, cell_of, cell_start, order, ncx, ncy, ptr, idx)
     return ptr, idx
 
 
