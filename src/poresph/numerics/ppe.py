@@ -313,65 +313,63 @@ def pin_rows(mat, rhs, rows):
 # millisecond of memory-bound work, called ~100 times per step, and a parallel region's
 # start/join costs more than that (and up to a scheduler quantum when the cores are busy).
 @njit(cache=True, inline="always")
-def _row_dot(indptr, indices, data, x, i):
-    """(row i of A) . x and A_ii (repeated diagonal entries summed). Four partial sums:
-    one running sum waits on the latency of each add (measured 1.8-2.1 ns per entry);
-    four in turn do not. The order is fixed, so results repeat bit for bit."""
+def _row_sum(indptr, indices, data, x, i):
+    """(row i of A) . x. Four partial sums: one running sum waits on the latency of each
+    add (measured 1.8-2.1 ns per entry); four in turn do not. The order is fixed, so
+    results repeat bit for bit. (The diagonal, which Gauss-Seidel needs, is taken apart
+    by _diagonal.)"""
     s0 = 0.0
     s1 = 0.0
     s2 = 0.0
     s3 = 0.0
-    diag = 0.0
     k = indptr[i]
     end = indptr[i + 1]
     while k + 3 < end:
-        j0 = indices[k]
-        j1 = indices[k + 1]
-        j2 = indices[k + 2]
-        j3 = indices[k + 3]
-        s0 += data[k] * x[j0]
-        s1 += data[k + 1] * x[j1]
-        s2 += data[k + 2] * x[j2]
-        s3 += data[k + 3] * x[j3]
-        if j0 == i:
-            diag += data[k]
-        if j1 == i:
-            diag += data[k + 1]
-        if j2 == i:
-            diag += data[k + 2]
-        if j3 == i:
-            diag += data[k + 3]
+        s0 += data[k] * x[indices[k]]
+        s1 += data[k + 1] * x[indices[k + 1]]
+        s2 += data[k + 2] * x[indices[k + 2]]
+        s3 += data[k + 3] * x[indices[k + 3]]
         k += 4
     while k < end:
-        j0 = indices[k]
-        s0 += data[k] * x[j0]
-        if j0 == i:
-            diag += data[k]
+        s0 += data[k] * x[indices[k]]
         k += 1
-    return (s0 + s1) + (s2 + s3), diag
+    return (s0 + s1) + (s2 + s3)
+
+
+@njit(cache=True)
+def _diagonal(indptr, indices, data, out):
+    """A_ii (repeated diagonal entries summed in row order)."""
+    for i in range(indptr.shape[0] - 1):
+        diag = 0.0
+        for k in range(indptr[i], indptr[i + 1]):
+            if indices[k] == i:
+                diag += data[k]
+        out[i] = diag
 
 
 @njit(cache=True)
 def _spmv(indptr, indices, data, x, out):
     for i in range(indptr.shape[0] - 1):
-        out[i] = _row_dot(indptr, indices, data, x, i)[0]
+        out[i] = _row_sum(indptr, indices, data, x, i)
 
 
 @njit(cache=True)
 def _residual(indptr, indices, data, x, b, out):
     for i in range(indptr.shape[0] - 1):
-        out[i] = b[i] - _row_dot(indptr, indices, data, x, i)[0]
+        out[i] = b[i] - _row_sum(indptr, indices, data, x, i)
 
 
 @njit(cache=True)
-def _gauss_seidel(indptr, indices, data, x, b, forward):
-    """One sweep, in the residual form x_i += (b_i - (A x)_i) / A_ii (the same update)."""
+def _gauss_seidel(indptr, indices, data, diag, x, b, forward):
+    """One sweep, in the residual form x_i += (b_i - (A x)_i) / A_ii (the same update);
+    ``diag`` = A_ii (_diagonal, taken once per solve: searching each row for it in every
+    sweep cost a third of the sweep)."""
     n = indptr.shape[0] - 1
     for step in range(n):
         i = step if forward else n - 1 - step
-        ax, diag = _row_dot(indptr, indices, data, x, i)
-        if diag != 0.0:
-            x[i] += (b[i] - ax) / diag
+        ax = _row_sum(indptr, indices, data, x, i)
+        if diag[i] != 0.0:
+            x[i] += (b[i] - ax) / diag[i]
 
 
 @njit(cache=True)
@@ -438,19 +436,20 @@ def _level_matrix(fine, ca, k):
 
 
 @njit(cache=True)
-def _vcycle(fine, ca, pp, rr, vec_off, coarse_inv, xs, bs, rs, b, out):
+def _vcycle(fine, ca, pp, rr, vec_off, coarse_inv, dg, xs, bs, rs, b, out):
     """One symmetric V-cycle z = M^-1 b: forward Gauss-Seidel, restrict, ..., the coarsest
     level by its dense inverse, ..., prolong, backward Gauss-Seidel. ``fine``: the fine
     matrix (indptr, indices, data); ``ca``: the coarse matrices (levels 1..), ``pp``/``rr``:
-    prolongators/restrictors, flattened (_flatten); xs, bs, rs: level vectors
-    concatenated at vec_off (level k is [vec_off[k], vec_off[k+1]))."""
+    prolongators/restrictors, flattened (_flatten); dg (the levels' diagonals, _diagonals),
+    xs, bs, rs: level vectors concatenated at vec_off (level k is [vec_off[k],
+    vec_off[k+1]))."""
     top = vec_off.shape[0] - 2
     bs[vec_off[0]:vec_off[1]] = b
     for k in range(top):
         lo, hi, nxt = vec_off[k], vec_off[k + 1], vec_off[k + 2]
         a_ptr, a_idx, a_dat = _level_matrix(fine, ca, k)
         xs[lo:hi] = 0.0
-        _gauss_seidel(a_ptr, a_idx, a_dat, xs[lo:hi], bs[lo:hi], True)
+        _gauss_seidel(a_ptr, a_idx, a_dat, dg[lo:hi], xs[lo:hi], bs[lo:hi], True)
         _residual(a_ptr, a_idx, a_dat, xs[lo:hi], bs[lo:hi], rs[lo:hi])
         r_ptr, r_idx, r_dat = _part(rr, k)
         _spmv(r_ptr, r_idx, r_dat, rs[lo:hi], bs[hi:nxt])
@@ -462,14 +461,14 @@ def _vcycle(fine, ca, pp, rr, vec_off, coarse_inv, xs, bs, rs, b, out):
         _spmv(p_ptr, p_idx, p_dat, xs[hi:nxt], rs[lo:hi])
         for i in range(lo, hi):
             xs[i] += rs[i]
-        _gauss_seidel(a_ptr, a_idx, a_dat, xs[lo:hi], bs[lo:hi], False)
+        _gauss_seidel(a_ptr, a_idx, a_dat, dg[lo:hi], xs[lo:hi], bs[lo:hi], False)
     out[:] = xs[vec_off[0]:vec_off[1]]
 
 
 @njit(cache=True)
 def _dot(a, b):
     """a . b in a fixed order (np.dot goes to BLAS, whose sum order depends on threads);
-    four partial sums, as in _row_dot."""
+    four partial sums, as in _row_sum."""
     s0 = 0.0
     s1 = 0.0
     s2 = 0.0
@@ -487,11 +486,21 @@ def _dot(a, b):
 
 
 @njit(cache=True)
-def _pcg(fine, ca, pp, rr, vec_off, coarse_inv, xs, bs, rs, rhs, x, tol, atol,
+def _diagonals(fine, ca, vec_off, dg):
+    """The diagonals of the smoothed levels (all but the coarsest), at vec_off in dg."""
+    for k in range(vec_off.shape[0] - 2):
+        a_ptr, a_idx, a_dat = _level_matrix(fine, ca, k)
+        _diagonal(a_ptr, a_idx, a_dat, dg[vec_off[k]:vec_off[k + 1]])
+
+
+@njit(cache=True)
+def _pcg(fine, ca, pp, rr, vec_off, coarse_inv, dg, xs, bs, rs, rhs, x, tol, atol,
          max_iterations, r, z, d, q):
     """Conjugate gradients on A x = rhs preconditioned by _vcycle, from the x given;
-    stops at |r| <= max(tol |rhs|, atol). Returns (iterations, |r|, |rhs|)."""
+    stops at |r| <= max(tol |rhs|, atol). Returns (iterations, |r|, |rhs|). ``dg``:
+    workspace for the levels' diagonals (length vec_off[-1])."""
     a_ptr, a_idx, a_dat = fine
+    _diagonals(fine, ca, vec_off, dg)
     bnorm = math.sqrt(_dot(rhs, rhs))
     if bnorm == 0.0:
         x[:] = 0.0
@@ -502,7 +511,7 @@ def _pcg(fine, ca, pp, rr, vec_off, coarse_inv, xs, bs, rs, rhs, x, tol, atol,
     if rnorm <= limit:
         return 0, rnorm, bnorm
     blowup = 1e3 * max(bnorm, rnorm)  # a residual above this: diverging
-    _vcycle(fine, ca, pp, rr, vec_off, coarse_inv, xs, bs, rs, r, z)
+    _vcycle(fine, ca, pp, rr, vec_off, coarse_inv, dg, xs, bs, rs, r, z)
     d[:] = z
     rz = _dot(r, z)
     its = 0
@@ -517,7 +526,7 @@ def _pcg(fine, ca, pp, rr, vec_off, coarse_inv, xs, bs, rs, rhs, x, tol, atol,
         rnorm = math.sqrt(rr2)
         if rnorm <= limit or rnorm > blowup:  # converged, or diverging: let the caller rebuild
             break
-        _vcycle(fine, ca, pp, rr, vec_off, coarse_inv, xs, bs, rs, r, z)
+        _vcycle(fine, ca, pp, rr, vec_off, coarse_inv, dg, xs, bs, rs, r, z)
         rz_new = _dot(r, z)
         if rz_new <= 0.0:  # the (stale) preconditioner is not positive definite here
             break
@@ -600,8 +609,11 @@ class MultigridPreconditioner:
     def pcg(self, rhs, x, tol, max_iterations, work, atol=0.0):
         """CG with this V-cycle on the fine matrix, x updated in place (_pcg); returns
         (iterations, |r|, |rhs|)."""
+        dg = getattr(self, "dg", None)  # (absent from a solver pickled by older code)
+        if dg is None or dg.shape[0] != self.vec_off[-1]:
+            dg = self.dg = np.zeros(self.vec_off[-1])
         return _pcg(self.fine, self.ca, self.pp, self.rr, self.vec_off, self.coarse_inv,
-                    self.xs, self.bs, self.rs, rhs, x, tol, atol, max_iterations, *work)
+                    dg, self.xs, self.bs, self.rs, rhs, x, tol, atol, max_iterations, *work)
 
 
 class PressureSolver:
