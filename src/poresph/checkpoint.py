@@ -117,7 +117,7 @@ SIMULATION_REBUILT = (
     "full_divergence", "inv_rho",
     # workspace that each step fills before it reads it
     "xs", "ys", "us", "vs", "ue", "ve", "wall_slope", "ax", "ay", "rho_fixed",
-    "p_surface", "pd", "_assembly",
+    "p_surface", "pd", "_assembly", "_pair_store", "_wk", "_fk",
     "status", "band", "div", "rhs", "lxx", "lxy", "lyy", "corrected", "gcx", "gcy",
     "colour", "damp", "shift_x", "shift_y", "_moved", "_partner_tmp",
 )

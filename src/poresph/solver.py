@@ -119,6 +119,10 @@ class Simulation:
         self.div = np.zeros(n)
         self.rhs = np.zeros(self.n_unknowns)
         self._assembly = ppe.AssemblyWorkspace()  # the PPE matrix's arrays
+        # W and F of each neighbour pair at r*, formed by the first pass there and read by
+        # the later ones (operators.pair_kernel_values); views of this step's pairs
+        self._pair_store = (np.empty(0), np.empty(0))
+        self._wk = self._fk = np.empty(0)
         self.lxx, self.lxy, self.lyy = operators.empty_matrices(n)  # L: water and wet walls
         self.corrected = np.ones(n, np.bool_)  # L could be formed (not a splash)
         self.gcx, self.gcy = np.zeros(n), np.zeros(n)
@@ -301,15 +305,18 @@ class Simulation:
         particle (unknown, Dirichlet, excluded) and the Dirichlet values."""
         P, nf = self.P, self.P.n_fluid
         pos, pairs = (self.xs, self.ys), self.pairs
+        wk, fk = self._pair_values()
         if self._fused_surface:
             fs.density_and_divergence_surface(
                 pos, pairs, P.mass, self.vol, self.n_unknowns, nf, self.h, self.kernel,
                 self.full_divergence, self.case.sph.surface_threshold, self.rho_star,
-                self.rho_fixed, P.surface)
+                self.rho_fixed, P.surface, wk, fk)
         else:
             fluid.density_summation(self.xs, self.ys, P.mass, self.n_unknowns, nf, pairs,
                                     self.h, self.kernel, self.rho_star, self.rho_fixed)
             self._detect(pos, pairs)
+            operators.pair_kernel_values(pos, pairs, self.n_unknowns, self.h, self.kernel,
+                                         wk, fk)
         self._dry_walls(pos, pairs)
         fs.dummies_follow_walls(P.wall_of_dummy, P.n_rows, P.surface)
         if self._fused_divergence:
@@ -318,7 +325,7 @@ class Simulation:
             operators.correction_matrices_divergence(
                 pos, pairs, self.vol, self.ue, self.ve, nf, P.surface, self.h, self.kernel,
                 *self.lmat, self.gcx, self.gcy, self.colour, self.corrected, self.div,
-                self.band)
+                self.band, wk, fk)
         else:
             operators.correction_matrices(pos, pairs, self.vol, nf, P.surface, self.h,
                                           self.kernel, *self.lmat, self.gcx, self.gcy,
@@ -337,6 +344,16 @@ class Simulation:
                             self.p_surface)
         st[:nf][P.surface[:nf]] = ppe.DIRICHLET
         self.pd[:nf] += np.where(P.surface[:nf], self.p_surface[:nf], 0.0)
+
+    def _pair_values(self):
+        """Views (wk, fk) sized to this step's neighbour pairs, kept as self._wk, _fk."""
+        nk = self.neighbours.idx.shape[0]
+        wk, fk = self._pair_store
+        if wk.shape[0] < nk:
+            size = int(1.25 * nk) + 16  # room for the next lists' growth
+            self._pair_store = wk, fk = np.empty(size), np.empty(size)
+        self._wk, self._fk = wk[:nk], fk[:nk]
+        return self._wk, self._fk
 
     def _surface_by_divergence(self, pos, pairs) -> None:
         fs.divergence_surface(pos, pairs, self.vol, self.P.n_fluid, self.h, self.kernel,
@@ -379,7 +396,7 @@ class Simulation:
             mat = ppe.assemble(pos, pairs, part, nu, nf, self.status, self.pd, self.h,
                                self.kernel, 1.0, self.diag_scale, self.wall_map,
                                corr, self.rhs, harmonic=self.case.ppe.harmonic_mean,
-                               work=self._assembly)
+                               work=self._assembly, pair_f=self._fk)
         with self.timers("ppe_solve"):
             unknown = self.status[:nu] == ppe.UNKNOWN
             x0 = np.where(unknown, self.piezo[:nu] - ref, 0.0)
@@ -471,7 +488,8 @@ class Simulation:
         operators.corrected_gradient(pos, pairs, self.vol, self.piezo, P.n_fluid, P.surface,
                                      self.h, self.kernel, self.lmat, self.coef,
                                      self.case.ppe.harmonic_mean,
-                                     (self.corrected, P.p, known), self.gx, self.gy)
+                                     (self.corrected, P.p, known), self.gx, self.gy,
+                                     self._fk)
 
     def _gradient_difference(self, pos, pairs) -> None:
         P = self.P

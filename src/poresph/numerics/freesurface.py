@@ -144,12 +144,14 @@ def surface_pressure(gc, acc, body, n_fluid, surface, delta, rho0, offset, p):
 
 @njit(cache=True, parallel=True)
 def density_and_divergence_surface(pos, pairs, mass, vol, n_rows, n_fluid, h, kernel, full,
-                                   threshold, rho, rho_fixed, surface):
+                                   threshold, rho, rho_fixed, surface, wk, fk):
     """physics/fluid.py density_summation and divergence_surface in one pass over the
     neighbour lists (both read the same positions and pairs): rho* and its fixed part for
     rows < n_rows, the divergence-rule surface flags for the fluid. Each sum takes its
     terms in the same order and form as in the two separate kernels, so the results are
-    the same bit for bit; the pair loop and the distances are shared."""
+    the same bit for bit; the pair loop and the distances are shared. ``wk``, ``fk``
+    receive W and F of each pair of the rows < n_rows, as operators.pair_kernel_values
+    gives them (the later passes at these positions read them)."""
     x, y = pos
     ptr, idx = pairs
     w0 = kernel_value(0.0, h, kernel)
@@ -167,11 +169,15 @@ def density_and_divergence_surface(pos, pairs, mass, vol, n_rows, n_fluid, h, ke
                 s += wj
             else:
                 b += wj
+            dx = x[i] - x[j]
+            dy = y[i] - y[j]
+            r2 = dx * dx + dy * dy
+            rk = math.sqrt(r2)
+            fkk = kernel_gradient_factor(rk, h, kernel)
+            wk[k] = kernel_value(rk, h, kernel)
+            fk[k] = fkk
             if fluid_row:
-                dx = x[i] - x[j]
-                dy = y[i] - y[j]
-                r2 = dx * dx + dy * dy
-                c = -vol[j] * r2 * kernel_gradient_factor(math.sqrt(r2), h, kernel)
+                c = -vol[j] * r2 * fkk
                 if j < n_fluid:
                     df += c
                 else:

@@ -137,14 +137,32 @@ def correction_matrices(pos, pairs, vol, n_fluid, dry, h, kernel, lxx, lxy, lyy,
 
 
 @njit(cache=True, parallel=True)
+def pair_kernel_values(pos, pairs, n_rows, h, kernel, wk, fk):
+    """W(r_ij) and F(r_ij) of each pair k of the rows < n_rows, r_ij = sqrt(dx^2 + dy^2),
+    dx = x_i - x_j: the values the pair loops below would compute (they read them
+    instead: at 20k particles a pass that evaluates F costs about as much as its sums)."""
+    x, y = pos
+    ptr, idx = pairs
+    for i in prange(n_rows):
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            dx = x[i] - x[j]
+            dy = y[i] - y[j]
+            r = math.sqrt(dx * dx + dy * dy)
+            wk[k] = kernel_value(r, h, kernel)
+            fk[k] = kernel_gradient_factor(r, h, kernel)
+
+
+@njit(cache=True, parallel=True)
 def correction_matrices_divergence(pos, pairs, vol, u, v, n_fluid, dry, h, kernel, lxx, lxy,
-                                   lyy, gcx, gcy, colour, corrected, div, band):
+                                   lyy, gcx, gcy, colour, corrected, div, band, wk, fk):
     """correction_matrices, corrected_divergence (of (u, v), the fixed particles'
     velocities from wall_velocities already in them) and freesurface.surface_band in one
     pass over the fluid's neighbour lists: the three skip the same dry fixed particles,
     the divergence takes L_i of its own row, formed at the end of the row's loop, and the
     band reads the surface flags set before. Each sum takes its terms in the same order
-    and form as in the separate kernels, so the results are the same bit for bit."""
+    and form as in the separate kernels, so the results are the same bit for bit; W and F
+    of each pair are read from ``wk``, ``fk`` (pair_kernel_values)."""
     x, y = pos
     ptr, idx = pairs
     w0 = kernel_value(0.0, h, kernel)
@@ -168,9 +186,8 @@ def correction_matrices_divergence(pos, pairs, vol, u, v, n_fluid, dry, h, kerne
                 continue
             dx = x[i] - x[j]
             dy = y[i] - y[j]
-            r = math.sqrt(dx * dx + dy * dy)
-            c += vol[j] * kernel_value(r, h, kernel)
-            vf = vol[j] * kernel_gradient_factor(r, h, kernel)
+            c += vol[j] * wk[k]
+            vf = vol[j] * fk[k]
             mxx -= vf * dx * dx
             mxy -= vf * dx * dy
             myy -= vf * dy * dy
@@ -198,7 +215,7 @@ def correction_matrices_divergence(pos, pairs, vol, u, v, n_fluid, dry, h, kerne
 
 @njit(cache=True, parallel=True)
 def corrected_gradient(pos, pairs, vol, f, n_fluid, dry, h, kernel, lmat, coef, harmonic,
-                       splash, gx, gy):
+                       splash, gx, gy, fk):
     """The flux c grad f_i at the fluid particles, consistent across a jump of the
     coefficient c (a porous bed's top, two media in a layered bed) in both directions:
 
@@ -225,7 +242,8 @@ def corrected_gradient(pos, pairs, vol, f, n_fluid, dry, h, kernel, lmat, coef, 
     ``splash`` = (corrected, p, gradient of the known part): where L_i could not be
     formed (a splash of a few particles) the pair sum is taken over p instead and the
     known part's gradient (rho0 b for P = p - rho0 b . r) added exactly, so that a drop
-    in flight falls: the uncorrected sum over its few neighbours would lose it."""
+    in flight falls: the uncorrected sum over its few neighbours would lose it.
+    ``fk``: F of each pair (pair_kernel_values)."""
     x, y = pos
     ptr, idx = pairs
     lxx, lxy, lyy = lmat
@@ -255,7 +273,7 @@ def corrected_gradient(pos, pairs, vol, f, n_fluid, dry, h, kernel, lmat, coef, 
                 cbar = 0.5 * (ci + cj)
             dx = x[i] - x[j]
             dy = y[i] - y[j]
-            vf = vol[j] * kernel_gradient_factor(math.sqrt(dx * dx + dy * dy), h, kernel)
+            vf = vol[j] * fk[k]
             df = (g[j] - g[i]) * vf
             sx += cbar * df * dx
             sy += cbar * df * dy

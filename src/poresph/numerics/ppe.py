@@ -87,7 +87,7 @@ def _count_row_entries(n_rows, ptr, idx, status, wall_of_dummy, counts):
 
 @njit(cache=True, parallel=True)
 def _fill_rows(pos, pairs, part, n_rows, n_fluid, status, pd, h, kernel, kappa, harmonic,
-               diag_scale, wall_of_dummy, corr, rhs, a_ptr, a_idx, a_val):
+               diag_scale, wall_of_dummy, corr, rhs, a_ptr, a_idx, a_val, fk):
     x, y = pos
     ptr, idx = pairs
     vol, irho, coef = part
@@ -119,7 +119,7 @@ def _fill_rows(pos, pairs, part, n_rows, n_fluid, status, pd, h, kernel, kappa, 
             dx = x[i] - x[j]
             dy = y[i] - y[j]
             r2 = dx * dx + dy * dy
-            f = kernel_gradient_factor(math.sqrt(r2), h, kernel)
+            f = fk[k]  # F(sqrt(r2)), operators.pair_kernel_values
             a = pair_weight(r2, f, vol[i], vol[j], coef[i], coef[j], irho[i], irho[j], eta2,
                             kappa, harmonic)
             diag += a
@@ -163,7 +163,7 @@ class AssemblyWorkspace:
 
 
 def assemble(pos, pairs, part, n_rows, n_fluid, status, pd, h, kernel, kappa, diag_scale,
-             wall_of_dummy, corr, rhs, harmonic=False, work=None):
+             wall_of_dummy, corr, rhs, harmonic=False, work=None, pair_f=None):
     """CSR matrix of the flipped operator over the first n_rows particles; ``rhs`` holds
     the source on entry and gets the Dirichlet and correction terms (and the Dirichlet
     rows' values).
@@ -174,7 +174,8 @@ def assemble(pos, pairs, part, n_rows, n_fluid, status, pd, h, kernel, kappa, di
     are not sorted (sorting took two thirds of the fill); the compiled kernels do not
     need it, and the multigrid set-up sorts a copy (MultigridPreconditioner).
     ``work`` (an AssemblyWorkspace): the arrays to fill, reused; the matrix is then a view
-    of them, valid until the next call with it."""
+    of them, valid until the next call with it. ``pair_f``: F of each pair of the rows
+    < n_rows at ``pos`` (operators.pair_kernel_values), computed here if not given."""
     if work is None:
         counts = np.empty(n_rows, np.int64)
         a_ptr = np.zeros(n_rows + 1, np.int64)
@@ -188,8 +189,13 @@ def assemble(pos, pairs, part, n_rows, n_fluid, status, pd, h, kernel, kappa, di
         a_val = np.empty(nnz, np.float64)
     else:
         a_idx, a_val = work.entries(nnz)
+    if pair_f is None:
+        from .operators import pair_kernel_values
+        nk = int(pairs[0][n_rows])
+        pair_f = np.empty(nk)
+        pair_kernel_values(pos, pairs, n_rows, h, kernel, np.empty(nk), pair_f)
     _fill_rows(pos, pairs, part, n_rows, n_fluid, status, pd, h, kernel, kappa, harmonic,
-               diag_scale, wall_of_dummy, corr, rhs, a_ptr, a_idx, a_val)
+               diag_scale, wall_of_dummy, corr, rhs, a_ptr, a_idx, a_val, pair_f)
     mat = sp.csr_matrix((a_val, a_idx, a_ptr), shape=(n_rows, n_rows))
     if wall_of_dummy.shape[0]:
         mat.sum_duplicates()  # (sorts the rows as well)
