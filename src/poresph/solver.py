@@ -525,11 +525,14 @@ class Simulation:
         if sph.shifting <= 0:
             return
         pos, pairs, vel = (P.x, P.y), self.pairs, (P.u, P.v)
+        # F of the fluid pairs at these positions (not r*): shift_vectors writes it,
+        # apply_shift reads it (the store's W array is free once the PPE is assembled)
+        fk = self._pair_store[0][:self.neighbours.idx.shape[0]]
         shift.shift_vectors(pos, pairs, self.vol, vel, P.n_fluid, P.surface, self.band,
                             (P.normal_x, P.normal_y), self.h, self.kernel, sph.shifting,
-                            self.shift_law, dt, 0.1 * self.dr, self.shift_x, self.shift_y)
+                            self.shift_law, dt, 0.1 * self.dr, self.shift_x, self.shift_y, fk)
         shift.apply_shift(P.x, P.y, P.u, P.v, pairs, self.vol, P.n_fluid, self.h, self.kernel,
-                          self.shift_x, self.shift_y, self.ax, self.ay)
+                          self.shift_x, self.shift_y, self.ax, self.ay, fk)
 
     def _finish(self, dt) -> None:
         """Walls hold the water (a collision step), the record of the step; then the

@@ -38,9 +38,11 @@ LAW_FIXED = 1
 
 @njit(cache=True, parallel=True)
 def shift_vectors(pos, pairs, vol, vel, n_fluid, dry, band, wall_normal, h, kernel, coeff,
-                  law, dt, max_shift, dxs, dys):
+                  law, dt, max_shift, dxs, dys, fk):
     """Shift vectors (dxs, dys) of the fluid particles; positions are not changed here.
-    ``wall_normal`` = (nx, ny) of the fixed particles (index j - n_fluid)."""
+    ``wall_normal`` = (nx, ny) of the fixed particles (index j - n_fluid). ``fk``
+    receives F of each pair with a fluid neighbour, for apply_shift at the same
+    positions."""
     x, y = pos
     ptr, idx = pairs
     u, v = vel
@@ -57,7 +59,10 @@ def shift_vectors(pos, pairs, vol, vel, n_fluid, dry, band, wall_normal, h, kern
             dx = x[i] - x[j]
             dy = y[i] - y[j]
             r2 = dx * dx + dy * dy
-            vf = vol[j] * kernel_gradient_factor(math.sqrt(r2), h, kernel)
+            f = kernel_gradient_factor(math.sqrt(r2), h, kernel)
+            if j < n_fluid:
+                fk[k] = f
+            vf = vol[j] * f
             cx += vf * dx
             cy += vf * dy
             if j >= n_fluid and r2 < best:
@@ -92,8 +97,9 @@ def shift_vectors(pos, pairs, vol, vel, n_fluid, dry, band, wall_normal, h, kern
 
 
 @njit(cache=True, parallel=True)
-def apply_shift(x, y, u, v, pairs, vol, n_fluid, h, kernel, dxs, dys, un, vn):
+def apply_shift(x, y, u, v, pairs, vol, n_fluid, h, kernel, dxs, dys, un, vn, fk):
     """Move the fluid by (dxs, dys) and correct u, v by (dr . grad) u (difference form).
+    ``fk``: F of the fluid pairs at these positions, from shift_vectors.
 
     (The arrays written are plain arguments: numba's parallel loops do not write back
     into arrays unpacked from a tuple argument.)"""
@@ -109,7 +115,7 @@ def apply_shift(x, y, u, v, pairs, vol, n_fluid, h, kernel, dxs, dys, un, vn):
                 continue
             dx = x[i] - x[j]
             dy = y[i] - y[j]
-            vf = vol[j] * kernel_gradient_factor(math.sqrt(dx * dx + dy * dy), h, kernel)
+            vf = vol[j] * fk[k]
             du = u[j] - u[i]
             dv = v[j] - v[i]
             gux += du * vf * dx
