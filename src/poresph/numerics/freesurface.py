@@ -163,19 +163,20 @@ def density_and_divergence_surface(pos, pairs, mass, vol, n_rows, n_fluid, h, ke
         fluid_row = i < n_fluid
         for k in range(ptr[i], ptr[i + 1]):
             j = idx[k]
-            r = math.sqrt((x[i] - x[j]) ** 2 + (y[i] - y[j]) ** 2)
-            wj = mass[j] * kernel_value(r, h, kernel)
+            # (density_summation's r: numba computes a ** 2 as a * a, the same value)
+            dx = x[i] - x[j]
+            dy = y[i] - y[j]
+            r2 = dx * dx + dy * dy
+            r = math.sqrt(r2)
+            w = kernel_value(r, h, kernel)
+            fkk = kernel_gradient_factor(r, h, kernel)
+            wk[k] = w
+            fk[k] = fkk
+            wj = mass[j] * w
             if j < n_fluid:
                 s += wj
             else:
                 b += wj
-            dx = x[i] - x[j]
-            dy = y[i] - y[j]
-            r2 = dx * dx + dy * dy
-            rk = math.sqrt(r2)
-            fkk = kernel_gradient_factor(rk, h, kernel)
-            wk[k] = kernel_value(rk, h, kernel)
-            fk[k] = fkk
             if fluid_row:
                 c = -vol[j] * r2 * fkk
                 if j < n_fluid:
