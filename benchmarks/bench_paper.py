@@ -2,6 +2,9 @@
 
     .venv/bin/python benchmarks/bench_paper.py [--no-record]
 
+(any Python with PoreSPH's dependencies: the run imports poresph from this checkout's
+src/.)
+
 Runs ``poresph run cases/solitary_porous.toml`` as a user would (frames, CSVs,
 checkpoints, plots) into a temporary folder and prints the wall time, the phase table
 from metrics.json and the validation figure. The case's rigid-floor reference run
@@ -31,8 +34,15 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         out = os.path.join(tmp, "run")
         t0 = time.perf_counter()
-        subprocess.run([str(ROOT / ".venv" / "bin" / "poresph"), "run", args.case, "--out", out,
-                        "--quiet", "--set", 'output.reference_run="none"'], check=True, capture_output=True)
+        # `poresph run` of this checkout (src/ first on the path: an editable install in
+        # another tree's venv would otherwise run that tree), as the console script does
+        env = dict(os.environ)
+        env["PYTHONPATH"] = os.pathsep.join([str(ROOT / "src")]
+                                            + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
+        subprocess.run([sys.executable, "-c",
+                        "import sys; from poresph.cli import main; sys.exit(main())",
+                        "run", args.case, "--out", out, "--quiet", "--set",
+                        'output.reference_run="none"'], check=True, capture_output=True, env=env)
         wall = time.perf_counter() - t0
         m = json.load(open(os.path.join(out, "metrics.json")))
     ph = m["phase_seconds"]
