@@ -118,6 +118,11 @@ class Simulation:
         self.band = np.zeros(n, np.bool_)
         self.div = np.zeros(n)
         self.rhs = np.zeros(self.n_unknowns)
+        self._assembly = ppe.AssemblyWorkspace()  # the PPE matrix's arrays
+        # W and F of each neighbour pair at r*, formed by the first pass there and read by
+        # the later ones (operators.pair_kernel_values); views of this step's pairs
+        self._pair_store = (np.empty(0), np.empty(0))
+        self._wk = self._fk = np.empty(0)
         self.lxx, self.lxy, self.lyy = operators.empty_matrices(n)  # L: water and wet walls
         self.corrected = np.ones(n, np.bool_)  # L could be formed (not a splash)
         self.gcx, self.gcy = np.zeros(n), np.zeros(n)
@@ -181,6 +186,11 @@ class Simulation:
         self.grad_flux = sph.pressure_gradient is PressureGradient.CORRECTED
         self.shift_law = (shift.LAW_VELOCITY if sph.shifting_law is ShiftingLaw.VELOCITY
                           else shift.LAW_FIXED)
+        # fused passes over the neighbour lists (the same sums, bit for bit): rho* with the
+        # divergence-rule surface flags; the correction matrices with the divergence of
+        # u* (when the source takes it) and the surface band
+        self._fused_surface = sph.free_surface is FreeSurfaceRule.DIVERGENCE
+        self._fused_divergence = pp.source in (PPESource.DIVERGENCE_FREE, PPESource.MIXED)
 
     # -- time step -------------------------------------------------------------
     def choose_dt(self, until: float | None = None) -> float:
@@ -295,15 +305,32 @@ class Simulation:
         particle (unknown, Dirichlet, excluded) and the Dirichlet values."""
         P, nf = self.P, self.P.n_fluid
         pos, pairs = (self.xs, self.ys), self.pairs
-        fluid.density_summation(self.xs, self.ys, P.mass, self.n_unknowns, nf, pairs, self.h,
-                                self.kernel, self.rho_star, self.rho_fixed)
-        self._detect(pos, pairs)
+        wk, fk = self._pair_values()
+        if self._fused_surface:
+            fs.density_and_divergence_surface(
+                pos, pairs, P.mass, self.vol, self.n_unknowns, nf, self.h, self.kernel,
+                self.full_divergence, self.case.sph.surface_threshold, self.rho_star,
+                self.rho_fixed, P.surface, wk, fk)
+        else:
+            fluid.density_summation(self.xs, self.ys, P.mass, self.n_unknowns, nf, pairs,
+                                    self.h, self.kernel, self.rho_star, self.rho_fixed)
+            self._detect(pos, pairs)
+            operators.pair_kernel_values(pos, pairs, self.n_unknowns, self.h, self.kernel,
+                                         wk, fk)
         self._dry_walls(pos, pairs)
         fs.dummies_follow_walls(P.wall_of_dummy, P.n_rows, P.surface)
-        operators.correction_matrices(pos, pairs, self.vol, nf, P.surface, self.h, self.kernel,
-                                      *self.lmat, self.gcx, self.gcy, self.colour,
-                                      self.corrected)
-        fs.surface_band(pairs, nf, P.surface, self.band)
+        if self._fused_divergence:
+            # the fixed particles' velocities first: the fused pass takes div u* too
+            self._wall_velocities(pos, pairs)
+            operators.correction_matrices_divergence(
+                pos, pairs, self.vol, self.ue, self.ve, nf, P.surface, self.h, self.kernel,
+                *self.lmat, self.gcx, self.gcy, self.colour, self.corrected, self.div,
+                self.band, wk, fk)
+        else:
+            operators.correction_matrices(pos, pairs, self.vol, nf, P.surface, self.h,
+                                          self.kernel, *self.lmat, self.gcx, self.gcy,
+                                          self.colour, self.corrected)
+            fs.surface_band(pairs, nf, P.surface, self.band)
         st = self.status
         st[:] = ppe.UNKNOWN
         st[nf:][P.surface[nf:]] = ppe.EXCLUDED
@@ -317,6 +344,16 @@ class Simulation:
                             self.p_surface)
         st[:nf][P.surface[:nf]] = ppe.DIRICHLET
         self.pd[:nf] += np.where(P.surface[:nf], self.p_surface[:nf], 0.0)
+
+    def _pair_values(self):
+        """Views (wk, fk) sized to this step's neighbour pairs, kept as self._wk, _fk."""
+        nk = self.neighbours.idx.shape[0]
+        wk, fk = self._pair_store
+        if wk.shape[0] < nk:
+            size = int(1.25 * nk) + 16  # room for the next lists' growth
+            self._pair_store = wk, fk = np.empty(size), np.empty(size)
+        self._wk, self._fk = wk[:nk], fk[:nk]
+        return self._wk, self._fk
 
     def _surface_by_divergence(self, pos, pairs) -> None:
         fs.divergence_surface(pos, pairs, self.vol, self.P.n_fluid, self.h, self.kernel,
@@ -343,9 +380,8 @@ class Simulation:
         pos, pairs = (self.xs, self.ys), self.pairs
         part = (self.vol, self.lap_scale, self.coef)
         with self.timers("rest"):
-            operators.wall_velocities(pos, pairs, self.us, self.vs, nf, P.n, P.surface,
-                                      (P.normal_x, P.normal_y), P.wall_of_dummy, self.dr,
-                                      self.h, self.kernel, self.ue, self.ve, self.wall_slope)
+            if not self._fused_divergence:  # (else in _free_surface)
+                self._wall_velocities(pos, pairs)
             self._fluid_source(pos, pairs, dt)
             self._wall_source(pos, pairs, part, dt)
         with self.timers("ppe_assembly"):
@@ -359,13 +395,14 @@ class Simulation:
             corr = (nf if self.case.ppe.laplacian_correction else 0, self.gx, self.gy)
             mat = ppe.assemble(pos, pairs, part, nu, nf, self.status, self.pd, self.h,
                                self.kernel, 1.0, self.diag_scale, self.wall_map,
-                               corr, self.rhs, harmonic=self.case.ppe.harmonic_mean)
+                               corr, self.rhs, harmonic=self.case.ppe.harmonic_mean,
+                               work=self._assembly, pair_f=self._fk)
         with self.timers("ppe_solve"):
             unknown = self.status[:nu] == ppe.UNKNOWN
             x0 = np.where(unknown, self.piezo[:nu] - ref, 0.0)
             # below this residual a pressure error is under tol rho0 |b| dr: round-off
             floor = (self.case.ppe.tolerance * self.rho0 * float(np.hypot(*self.body))
-                     * self.dr * float(np.linalg.norm(mat.diagonal())))
+                     * self.dr * float(np.linalg.norm(ppe.assembled_diagonal(mat, self.wall_map))))
             p_new, stats = self.solver.solve(mat, self.rhs, x0, atol=floor, first_fixed=nf)
             p_new = np.where(unknown, p_new, self.pd[:nu])
             p_new += ref
@@ -405,10 +442,18 @@ class Simulation:
         self.piezo -= rho0 * b[1] * self.ys
         self.piezo += P.p
 
+    def _wall_velocities(self, pos, pairs) -> None:
+        P = self.P
+        operators.wall_velocities(pos, pairs, self.us, self.vs, P.n_fluid, P.n, P.surface,
+                                  (P.normal_x, P.normal_y), P.wall_of_dummy, self.dr, self.h,
+                                  self.kernel, self.ue, self.ve, self.wall_slope)
+
     def _source_divergence(self, pos, pairs, dt) -> None:
         P = self.P
-        operators.corrected_divergence(pos, pairs, self.vol, self.ue, self.ve, P.n_fluid,
-                                       P.surface, self.h, self.kernel, self.lmat, self.div)
+        if not self._fused_divergence:  # (else div came with the correction matrices)
+            operators.corrected_divergence(pos, pairs, self.vol, self.ue, self.ve,
+                                           P.n_fluid, P.surface, self.h, self.kernel,
+                                           self.lmat, self.div)
         ppe.divergence_source(self.div, dt, P.n_fluid, self.status, self.rhs)
 
     def _source_mixed(self, pos, pairs, dt) -> None:
@@ -443,7 +488,8 @@ class Simulation:
         operators.corrected_gradient(pos, pairs, self.vol, self.piezo, P.n_fluid, P.surface,
                                      self.h, self.kernel, self.lmat, self.coef,
                                      self.case.ppe.harmonic_mean,
-                                     (self.corrected, P.p, known), self.gx, self.gy)
+                                     (self.corrected, P.p, known), self.gx, self.gy,
+                                     self._fk)
 
     def _gradient_difference(self, pos, pairs) -> None:
         P = self.P
@@ -479,11 +525,14 @@ class Simulation:
         if sph.shifting <= 0:
             return
         pos, pairs, vel = (P.x, P.y), self.pairs, (P.u, P.v)
+        # F of the fluid pairs at these positions (not r*): shift_vectors writes it,
+        # apply_shift reads it (the store's W array is free once the PPE is assembled)
+        fk = self._pair_store[0][:self.neighbours.idx.shape[0]]
         shift.shift_vectors(pos, pairs, self.vol, vel, P.n_fluid, P.surface, self.band,
                             (P.normal_x, P.normal_y), self.h, self.kernel, sph.shifting,
-                            self.shift_law, dt, 0.1 * self.dr, self.shift_x, self.shift_y)
+                            self.shift_law, dt, 0.1 * self.dr, self.shift_x, self.shift_y, fk)
         shift.apply_shift(P.x, P.y, P.u, P.v, pairs, self.vol, P.n_fluid, self.h, self.kernel,
-                          self.shift_x, self.shift_y, self.ax, self.ay)
+                          self.shift_x, self.shift_y, self.ax, self.ay, fk)
 
     def _finish(self, dt) -> None:
         """Walls hold the water (a collision step), the record of the step; then the
