@@ -56,3 +56,20 @@ def test_seepage_flux_matches_darcy_forchheimer(gradient, forchheimer_at_least, 
 def test_bad_seepage_keys_are_refused(override, key):
     with pytest.raises(CaseError, match=key.replace(".", r"\.")):
         load_case("cases/seepage_column.toml", [override])
+
+
+@pytest.mark.slow
+def test_seepage_flux_at_a_small_gradient_follows_darcy(tmp_path):
+    """i = 0.01, nearly pure Darcy (Forchheimer 5 % of the drag): the flux within 3 % of
+    Darcy-Forchheimer (issue 12 item 3; measured 2026-12-15 at dr = 0.02 m: 0.016 %; the
+    former core read 9 % high). Darcy's law alone is then within 5 %."""
+    case = load_case("cases/seepage_column.toml",
+                     COARSE + [f"fluid.body_force=[{G * 0.01}, 0.0]"])
+    m = run_case(case, tmp_path / "run", quiet=True)
+    s = m["seepage"]
+    assert m["stopped"] is None
+    assert s["hydraulic_gradient"] == pytest.approx(0.01, rel=0.02)
+    assert s["forchheimer_share"] < 0.1
+    assert s["steadiness_cv"] < 0.01
+    assert s["error"] < 0.03, s
+    assert s["specific_discharge_m_s"] == pytest.approx(s["darcy_only_m_s"], rel=0.06)
