@@ -60,11 +60,13 @@ def test_bad_seepage_keys_are_refused(override, key):
 
 @pytest.mark.slow
 def test_seepage_flux_at_a_small_gradient_follows_darcy(tmp_path):
-    """i = 0.01, nearly pure Darcy (Forchheimer 5 % of the drag): the flux within 3 % of
-    Darcy-Forchheimer (issue 12 item 3; measured 2026-12-15 at dr = 0.02 m: 0.016 %; the
-    former core read 9 % high). Darcy's law alone is then within 5 %."""
+    """i = 0.01, nearly pure Darcy (Forchheimer 5 % of the drag), at the shipped
+    dr = 0.01 m (6 s): the flux within 3 % of Darcy-Forchheimer and steady (issue 12
+    item 3). Measured 2026-12-15: 0.015 %, cv 0.0017; the former core (561d9c9) read
+    8.7 % high with cv 0.028 here and fails both."""
     case = load_case("cases/seepage_column.toml",
-                     COARSE + [f"fluid.body_force=[{G * 0.01}, 0.0]"])
+                     [f"fluid.body_force=[{G * 0.01}, 0.0]", "output.plots=false",
+                      "output.frames=false", "output.checkpoint_interval=0"])
     m = run_case(case, tmp_path / "run", quiet=True)
     s = m["seepage"]
     assert m["stopped"] is None
