@@ -168,9 +168,9 @@ class Simulation:
     def _choose_variants(self) -> None:
         """The case's numerics variants, picked once (docs/numerics.md)."""
         sph, pp = self.case.sph, self.case.ppe
-        self._detect = (self._surface_by_divergence
-                        if sph.free_surface is FreeSurfaceRule.DIVERGENCE
-                        else self._surface_by_density)
+        # the fused rho* pass flags the surface by the divergence rule; the paper's
+        # density rule (20) then replaces its flags
+        self._density_rule = sph.free_surface is FreeSurfaceRule.DENSITY
         self._dry_walls = (self._walls_geometric if sph.wall_wetting is WallWetting.GEOMETRIC
                            else self._walls_by_fill)
         self._fluid_source = {PPESource.DIVERGENCE_FREE: self._source_divergence,
@@ -186,11 +186,6 @@ class Simulation:
         self.grad_flux = sph.pressure_gradient is PressureGradient.CORRECTED
         self.shift_law = (shift.LAW_VELOCITY if sph.shifting_law is ShiftingLaw.VELOCITY
                           else shift.LAW_FIXED)
-        # fused passes over the neighbour lists (the same sums, bit for bit): rho* with the
-        # divergence-rule surface flags; the correction matrices with the divergence of
-        # u* (when the source takes it) and the surface band
-        self._fused_surface = sph.free_surface is FreeSurfaceRule.DIVERGENCE
-        self._fused_divergence = pp.source in (PPESource.DIVERGENCE_FREE, PPESource.MIXED)
 
     # -- time step -------------------------------------------------------------
     def choose_dt(self, until: float | None = None) -> float:
@@ -306,31 +301,23 @@ class Simulation:
         P, nf = self.P, self.P.n_fluid
         pos, pairs = (self.xs, self.ys), self.pairs
         wk, fk = self._pair_values()
-        if self._fused_surface:
-            fs.density_and_divergence_surface(
-                pos, pairs, P.mass, self.vol, self.n_unknowns, nf, self.h, self.kernel,
-                self.full_divergence, self.case.sph.surface_threshold, self.rho_star,
-                self.rho_fixed, P.surface, wk, fk)
-        else:
-            fluid.density_summation(self.xs, self.ys, P.mass, self.n_unknowns, nf, pairs,
-                                    self.h, self.kernel, self.rho_star, self.rho_fixed)
-            self._detect(pos, pairs)
-            operators.pair_kernel_values(pos, pairs, self.n_unknowns, self.h, self.kernel,
-                                         wk, fk)
+        # rho*, the divergence rule's surface flags and W, F of each pair in one pass
+        fs.density_and_divergence_surface(
+            pos, pairs, P.mass, self.vol, self.n_unknowns, nf, self.h, self.kernel,
+            self.full_divergence, self.case.sph.surface_threshold, self.rho_star,
+            self.rho_fixed, P.surface, wk, fk)
+        if self._density_rule:
+            fs.density_surface(self.rho_star, self.rho_fixed, self.rho_ref,
+                               self.case.sph.surface_threshold, nf, P.surface)
         self._dry_walls(pos, pairs)
         fs.dummies_follow_walls(P.wall_of_dummy, P.n_rows, P.surface)
-        if self._fused_divergence:
-            # the fixed particles' velocities first: the fused pass takes div u* too
-            self._wall_velocities(pos, pairs)
-            operators.correction_matrices_divergence(
-                pos, pairs, self.vol, self.ue, self.ve, nf, P.surface, self.h, self.kernel,
-                *self.lmat, self.gcx, self.gcy, self.colour, self.corrected, self.div,
-                self.band, wk, fk)
-        else:
-            operators.correction_matrices(pos, pairs, self.vol, nf, P.surface, self.h,
-                                          self.kernel, *self.lmat, self.gcx, self.gcy,
-                                          self.colour, self.corrected)
-            fs.surface_band(pairs, nf, P.surface, self.band)
+        # the fixed particles' velocities first: the correction matrices' pass takes
+        # div u* too (the density-invariant source does not read it)
+        self._wall_velocities(pos, pairs)
+        operators.correction_matrices_divergence(
+            pos, pairs, self.vol, self.ue, self.ve, nf, P.surface, self.h, self.kernel,
+            *self.lmat, self.gcx, self.gcy, self.colour, self.corrected, self.div,
+            self.band, wk, fk)
         st = self.status
         st[:] = ppe.UNKNOWN
         st[nf:][P.surface[nf:]] = ppe.EXCLUDED
@@ -355,15 +342,6 @@ class Simulation:
         self._wk, self._fk = wk[:nk], fk[:nk]
         return self._wk, self._fk
 
-    def _surface_by_divergence(self, pos, pairs) -> None:
-        fs.divergence_surface(pos, pairs, self.vol, self.P.n_fluid, self.h, self.kernel,
-                              self.full_divergence, self.case.sph.surface_threshold,
-                              self.P.surface)
-
-    def _surface_by_density(self, pos, pairs) -> None:
-        fs.density_surface(self.rho_star, self.rho_fixed, self.rho_ref,
-                           self.case.sph.surface_threshold, self.P.n_fluid, self.P.surface)
-
     def _walls_geometric(self, pos, pairs) -> None:
         fs.dry_walls_geometric(pos, pairs, self.P.n_fluid, self.P.n_wall, self.up[0],
                                self.up[1], self.dr, self.P.surface)
@@ -380,8 +358,6 @@ class Simulation:
         pos, pairs = (self.xs, self.ys), self.pairs
         part = (self.vol, self.lap_scale, self.coef)
         with self.timers("rest"):
-            if not self._fused_divergence:  # (else in _free_surface)
-                self._wall_velocities(pos, pairs)
             self._fluid_source(pos, pairs, dt)
             self._wall_source(pos, pairs, part, dt)
         with self.timers("ppe_assembly"):
@@ -449,12 +425,8 @@ class Simulation:
                                   self.kernel, self.ue, self.ve, self.wall_slope)
 
     def _source_divergence(self, pos, pairs, dt) -> None:
-        P = self.P
-        if not self._fused_divergence:  # (else div came with the correction matrices)
-            operators.corrected_divergence(pos, pairs, self.vol, self.ue, self.ve,
-                                           P.n_fluid, P.surface, self.h, self.kernel,
-                                           self.lmat, self.div)
-        ppe.divergence_source(self.div, dt, P.n_fluid, self.status, self.rhs)
+        # div u* came with the correction matrices (_free_surface)
+        ppe.divergence_source(self.div, dt, self.P.n_fluid, self.status, self.rhs)
 
     def _source_mixed(self, pos, pairs, dt) -> None:
         self._source_divergence(pos, pairs, dt)

@@ -39,28 +39,6 @@ from numba import njit, prange
 from ..physics.kernels import kernel_gradient_factor, kernel_value
 
 
-@njit(cache=True, parallel=True)
-def divergence_surface(pos, pairs, vol, n_fluid, h, kernel, full, threshold, surface):
-    """Free-surface flags of the fluid particles by the divergence of position."""
-    x, y = pos
-    ptr, idx = pairs
-    for i in prange(n_fluid):
-        df = 0.0
-        db = 0.0
-        for k in range(ptr[i], ptr[i + 1]):
-            j = idx[k]
-            dx = x[i] - x[j]
-            dy = y[i] - y[j]
-            r2 = dx * dx + dy * dy
-            c = -vol[j] * r2 * kernel_gradient_factor(math.sqrt(r2), h, kernel)
-            if j < n_fluid:
-                df += c
-            else:
-                db += c
-        room = max(full[i] - db, 0.1 * full[i])
-        surface[i] = df < threshold * room
-
-
 @njit(cache=True)
 def density_surface(rho_star, rho_fixed, rho_ref, beta, n_fluid, surface):
     """docs/method.md (20), applied to the water-accessible part of the support."""
@@ -103,22 +81,6 @@ def dummies_follow_walls(wall_of_dummy, first_dummy, dry):
         dry[first_dummy + k] = dry[wall_of_dummy[k]]
 
 
-@njit(cache=True, parallel=True)
-def surface_band(pairs, n_fluid, surface, band):
-    """``band``: the particle or one of its fluid neighbours (within 2h) is at the surface,
-    i.e. its kernel support is cut by the surface."""
-    ptr, idx = pairs
-    for i in prange(n_fluid):
-        near = surface[i]
-        if not near:
-            for k in range(ptr[i], ptr[i + 1]):
-                j = idx[k]
-                if j < n_fluid and surface[j]:
-                    near = True
-                    break
-        band[i] = near
-
-
 @njit(cache=True)
 def surface_pressure(gc, acc, body, n_fluid, surface, delta, rho0, offset, p):
     """p_s of the surface particles (module docstring): ``offset`` the half-spacing law,
@@ -145,11 +107,11 @@ def surface_pressure(gc, acc, body, n_fluid, surface, delta, rho0, offset, p):
 @njit(cache=True, parallel=True)
 def density_and_divergence_surface(pos, pairs, mass, vol, n_rows, n_fluid, h, kernel, full,
                                    threshold, rho, rho_fixed, surface, wk, fk):
-    """physics/fluid.py density_summation and divergence_surface in one pass over the
-    neighbour lists (both read the same positions and pairs): rho* and its fixed part for
-    rows < n_rows, the divergence-rule surface flags for the fluid. Each sum takes its
-    terms in the same order and form as in the two separate kernels, so the results are
-    the same bit for bit; the pair loop and the distances are shared. ``wk``, ``fk``
+    """In one pass over the neighbour lists: rho* = sum_j m_j W_ij (self included) and its
+    fixed particles' part for rows < n_rows (the sums of physics/fluid.py
+    density_summation, term for term), and the free-surface flags of the fluid by the
+    divergence of position (module docstring): div r_i = -sum_j V_j r_ij . grad_i W_ij,
+    its fluid part below ``threshold`` times (``full`` minus the fixed part). ``wk``, ``fk``
     receive W and F of each pair of the rows < n_rows, as operators.pair_kernel_values
     gives them (the later passes at these positions read them)."""
     x, y = pos

@@ -94,49 +94,6 @@ def _inverse(mxx, mxy, myy, max_gain):
 
 
 @njit(cache=True, parallel=True)
-def correction_matrices(pos, pairs, vol, n_fluid, dry, h, kernel, lxx, lxy, lyy, gcx, gcy,
-                        colour, corrected):
-    """For the fluid particles: L_i (lxx, lxy, lyy) over fluid and wet fixed neighbours,
-    the concentration C_i = sum_j V_j W_ij (self included, fluid and wet fixed) and its
-    gradient grad C_i = sum_j V_j grad_i W_ij (gcx, gcy; it points into the water);
-    ``corrected`` is False where L_i could not be formed (a splash: L_i = I).
-    ``dry`` flags the fixed particles to leave out. (Arrays written in a parallel loop
-    are plain arguments: numba does not write back into arrays unpacked from a tuple.)"""
-    x, y = pos
-    ptr, idx = pairs
-    w0 = kernel_value(0.0, h, kernel)
-    for i in prange(n_fluid):
-        mxx = 0.0
-        mxy = 0.0
-        myy = 0.0
-        cx = 0.0
-        cy = 0.0
-        c = vol[i] * w0
-        for k in range(ptr[i], ptr[i + 1]):
-            j = idx[k]
-            if j >= n_fluid and dry[j]:
-                continue
-            dx = x[i] - x[j]
-            dy = y[i] - y[j]
-            r = math.sqrt(dx * dx + dy * dy)
-            c += vol[j] * kernel_value(r, h, kernel)
-            vf = vol[j] * kernel_gradient_factor(r, h, kernel)
-            mxx -= vf * dx * dx
-            mxy -= vf * dx * dy
-            myy -= vf * dy * dy
-            cx += vf * dx
-            cy += vf * dy
-        # the gain is capped, less at the surface particles than inside (module docstring)
-        lxx[i], lxy[i], lyy[i] = _inverse(mxx, mxy, myy,
-                                          MAX_SURFACE_GAIN if dry[i] else MAX_INTERIOR_GAIN)
-        det = mxx * myy - mxy * mxy
-        corrected[i] = det > MIN_DETERMINANT and mxx > 0.0
-        gcx[i] = cx
-        gcy[i] = cy
-        colour[i] = c
-
-
-@njit(cache=True, parallel=True)
 def pair_kernel_values(pos, pairs, n_rows, h, kernel, wk, fk):
     """W(r_ij) and F(r_ij) of each pair k of the rows < n_rows, r_ij = sqrt(dx^2 + dy^2),
     dx = x_i - x_j: the values the pair loops below would compute (they read them
@@ -156,13 +113,24 @@ def pair_kernel_values(pos, pairs, n_rows, h, kernel, wk, fk):
 @njit(cache=True, parallel=True)
 def correction_matrices_divergence(pos, pairs, vol, u, v, n_fluid, dry, h, kernel, lxx, lxy,
                                    lyy, gcx, gcy, colour, corrected, div, band, wk, fk):
-    """correction_matrices, corrected_divergence (of (u, v), the fixed particles'
-    velocities from wall_velocities already in them) and freesurface.surface_band in one
-    pass over the fluid's neighbour lists: the three skip the same dry fixed particles,
-    the divergence takes L_i of its own row, formed at the end of the row's loop, and the
-    band reads the surface flags set before. Each sum takes its terms in the same order
-    and form as in the separate kernels, so the results are the same bit for bit; W and F
-    of each pair are read from ``wk``, ``fk`` (pair_kernel_values)."""
+    """In one pass over the fluid's neighbour lists (fluid and wet fixed neighbours; ``dry``
+    flags the fixed particles to leave out and, for the fluid, the surface particles):
+
+    - L_i (lxx, lxy, lyy), the inverse of M_i = -sum_j V_j F_ij r_ij (x) r_ij with its gain
+      capped, less at the surface particles than inside (module docstring);
+      ``corrected`` is False where L_i could not be formed (a splash: L_i = I);
+    - the concentration C_i = sum_j V_j W_ij (self included) and its gradient
+      grad C_i = sum_j V_j grad_i W_ij (gcx, gcy; it points into the water);
+    - div u_i = sum_j V_j (u_j - u_i) . (L_i grad_i W_ij), exact for a linear u; (u, v)
+      hold the fixed particles' velocities too (wall_velocities: the water's, continued
+      through the wall), so the support is complete at a wall and the walls'
+      no-penetration is in it;
+    - ``band``: the particle or one of its fluid neighbours is at the surface (its kernel
+      support is cut by the surface).
+
+    W and F of each pair are read from ``wk``, ``fk`` (pair_kernel_values). (Arrays
+    written in a parallel loop are plain arguments: numba does not write back into
+    arrays unpacked from a tuple.)"""
     x, y = pos
     ptr, idx = pairs
     w0 = kernel_value(0.0, h, kernel)
@@ -173,7 +141,7 @@ def correction_matrices_divergence(pos, pairs, vol, u, v, n_fluid, dry, h, kerne
         cx = 0.0
         cy = 0.0
         c = vol[i] * w0
-        a = 0.0  # sum V (u_j - u_i) F dx, ... (corrected_divergence)
+        a = 0.0  # sum V (u_j - u_i) F dx, ...
         b = 0.0
         e = 0.0
         d = 0.0
@@ -193,7 +161,7 @@ def correction_matrices_divergence(pos, pairs, vol, u, v, n_fluid, dry, h, kerne
             myy -= vf * dy * dy
             cx += vf * dx
             cy += vf * dy
-            du = (u[j] - u[i]) * vf  # (the same vf as corrected_divergence's)
+            du = (u[j] - u[i]) * vf
             dv = (v[j] - v[i]) * vf
             a += du * dx
             b += du * dy
@@ -309,37 +277,6 @@ def corrected_gradient(pos, pairs, vol, f, n_fluid, dry, h, kernel, lmat, coef, 
         else:
             gx[i] = sx - ci * kx
             gy[i] = sy - ci * ky
-
-
-@njit(cache=True, parallel=True)
-def corrected_divergence(pos, pairs, vol, u, v, n_fluid, dry, h, kernel, lmat, div):
-    """div u_i = sum_j V_j (u_j - u_i) . (L_i grad_i W_ij) at the fluid particles, over the
-    fluid and wet fixed neighbours: exact for a linear u. (u, v) hold the fixed
-    particles' velocities too: the water's, mirrored at the wall (wall_velocities), so
-    that the support is complete at a wall and the walls' no-penetration is in it."""
-    x, y = pos
-    ptr, idx = pairs
-    lxx, lxy, lyy = lmat
-    for i in prange(n_fluid):
-        a = 0.0  # sum V (u_j - u_i) F dx, ...
-        b = 0.0
-        c = 0.0
-        d = 0.0
-        for k in range(ptr[i], ptr[i + 1]):
-            j = idx[k]
-            if j >= n_fluid and dry[j]:
-                continue
-            dx = x[i] - x[j]
-            dy = y[i] - y[j]
-            vf = vol[j] * kernel_gradient_factor(math.sqrt(dx * dx + dy * dy), h, kernel)
-            du = (u[j] - u[i]) * vf
-            dv = (v[j] - v[i]) * vf
-            a += du * dx
-            b += du * dy
-            c += dv * dx
-            d += dv * dy
-        # du/dx = (L (a, b))_x, dv/dy = (L (c, d))_y
-        div[i] = lxx[i] * a + lxy[i] * b + lxy[i] * c + lyy[i] * d
 
 
 @njit(cache=True)
