@@ -514,6 +514,9 @@ BAD_INPUT = {
     "porous zone outside": (_append(POROUS.replace("[0.0, 0.3]", "[0.1, 0.5]")),
                             ["porous.zones.0", "outside the tank"]),
     "gauge outside": (_set("gauges.x", "[0.1, 0.4]"), ["gauges.x.1", "outside"]),
+    "midpoint with the density source": (
+        lambda text: (text, ['time.integrator="midpoint"', 'ppe.source="density_invariant"']),
+        ["time.integrator", "predictor"]),
     "toml syntax": (_edit("end = 0.12", "end = = 0.12"), ["TOML syntax", "line 12"]),
     "bad --set": (lambda text: (text, ["time.end"]), ["KEY=VALUE"]),
     "too many particles": (_set("domain.particle_spacing", "1e-6"),

@@ -21,7 +21,7 @@ OMEGA = math.sqrt(G * K * math.tanh(K * DEPTH))
 PERIOD = 2.0 * math.pi / OMEGA  # 1.517 s
 
 
-def standing_wave(amplitude: float, extra: str = "") -> Simulation:
+def standing_wave(amplitude: float, extra: str = "", time_extra: str = "") -> Simulation:
     case = load_case_text(f"""
 name = "standing_wave"
 [domain]
@@ -33,6 +33,7 @@ water_depth = {DEPTH}
 kind = "none"
 [time]
 end = 10.0
+{time_extra}
 [output]
 frames = false
 """ + extra)
@@ -123,18 +124,34 @@ def _kinetic_energy_peaks(sim, half_periods: int) -> list[float]:
 def test_walls_pressure_extrapolation_keeps_more_of_the_energy():
     """The walls' pressure extrapolated with the water's acceleration along them
     (ppe.add_water_tangential_acceleration): after one period the kinetic-energy peak
-    keeps more than 0.8 of the first (0.83 measured; 0.75 with the mean of the
-    neighbours' pressure, the former rows). A guard of the fix, not the physics' bound
-    (that is the strict xfail below)."""
+    keeps more than 0.85 of the first (0.88 measured; with the paper's predictor
+    positions 0.83, and 0.75 there with the mean of the neighbours' pressure, the
+    former rows). A guard of the fix, not the physics' bound (that is the strict xfail
+    below)."""
     peaks = _kinetic_energy_peaks(standing_wave(0.004), 3)
-    assert peaks[2] > 0.8 * peaks[0]
+    assert peaks[2] > 0.85 * peaks[0]
+
+
+def test_midpoint_solve_removes_the_predictors_damping():
+    """time.integrator: with the pressure solved at r* = r_t + dt u* (the paper's (8)) the
+    restoring force of a gravity oscillation is taken at dt u ahead of its position, a
+    force -omega^2 (x + dt v): each step multiplies the phase-space area by
+    1 - (omega dt)^2 / 2, the energy loses pi omega dt per period. At the midpoint
+    r_t + dt u*/2 the step is area-preserving. So after one period the midpoint keeps
+    exp(pi omega dt) times the predictor's energy peak (1.057 here, 1.056 measured)."""
+    mid = _kinetic_energy_peaks(standing_wave(0.004), 3)
+    sim = standing_wave(0.004, time_extra='integrator = "predictor"')
+    pred = _kinetic_energy_peaks(sim, 3)
+    gain = (mid[2] / mid[0]) / (pred[2] / pred[0])
+    assert gain == pytest.approx(math.exp(math.pi * OMEGA * sim.dt), rel=0.015)
 
 
 @pytest.mark.xfail(strict=True, reason=(
     "known defect: a standing wave loses energy at the coarse flume resolution; at "
     "dr = 0.02 m (10 rows, A = 0.2 dr, C = 0.3) its kinetic-energy peak falls by about "
-    "8 % every half period (11-14 % before the walls' first-order pressure "
-    "extrapolation), most of what is left with the time step (C = 0.1: 2 %), and from a "
+    "6 % every half period (8.6 % with the paper's predictor positions, 11-14 % before "
+    "the walls' first-order pressure extrapolation), nearly all of it with the time "
+    "step (the approximate projection's memory relaxes once a step), and from a "
     "wave of A = 0.35 dr the wall's corners later make it grow (docs/numerics.md, "
     "'Standing waves at a wall')"))
 def test_standing_wave_keeps_its_energy():

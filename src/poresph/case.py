@@ -121,6 +121,13 @@ class TimeStepping(enum.Enum):
     COURANT = "courant"
 
 
+class Integrator(enum.Enum):
+    # the PPE solved at r_t + dt u*/2: neutral for a gravity oscillation (docs/numerics.md)
+    MIDPOINT = "midpoint"
+    # the paper's (8): at r* = r_t + dt u*, which damps it by about pi omega dt / 2 of its energy a half period
+    PREDICTOR = "predictor"
+
+
 class WaveKind(enum.Enum):
     NONE = "none"
     SOLITARY = "solitary"
@@ -231,11 +238,21 @@ class Time(_Section):
     dt: Positive | None = Field(
         None, description="time step when stepping = fixed (default 0.001 s); the largest when courant (default: no cap) [s]")
     courant: float = Field(0.3, gt=0, le=1, description="C of the Courant rule [-]")
+    integrator: Integrator | None = Field(
+        None,
+        description="where the pressure is solved within a step (default: midpoint, or predictor with ppe.source = density_invariant, whose source is the density where the step ends): midpoint (at r_t + dt u*/2, second order: a gravity wave's restoring pressure is not taken a step ahead; r_{t+1} = r_t + dt (u_t + u_{t+1})/2 either way) or predictor (the paper's (8), at r* = r_t + dt u*: damps a standing wave of frequency omega by about pi omega dt / 2 of its energy every half period, docs/numerics.md)")
 
     @property
     def fixed_dt(self) -> float:
         """dt of fixed stepping (time.dt, default 1 ms)."""
         return self.dt if self.dt is not None else 1.0e-3
+
+    def solve_point(self, source: PPESource) -> Integrator:
+        """time.integrator, or its default for the PPE source."""
+        if self.integrator is not None:
+            return self.integrator
+        return (Integrator.PREDICTOR if source is PPESource.DENSITY_INVARIANT
+                else Integrator.MIDPOINT)
 
     @property
     def max_dt(self) -> float:
@@ -554,6 +571,13 @@ class Case(_Section):
             if not 0.0 <= self.wave.crest_x <= self.domain.length:
                 raise ValueError(
                     f"wave.crest_x: {self.wave.crest_x} m is outside the tank [0, {self.domain.length}] m")
+        if (self.time.integrator is Integrator.MIDPOINT
+                and self.ppe.source is PPESource.DENSITY_INVARIANT):
+            raise ValueError(
+                "time.integrator: midpoint does not go with ppe.source = density_invariant "
+                "(the paper's (11) asks for the density where the step ends, the particles "
+                "at r_t + dt u*); set time.integrator = \"predictor\" or leave it out, or "
+                "use ppe.source = \"divergence_free\"")
         L, H = self.domain.length, self.domain.height
         self._solids_fit()
         for k, zone in enumerate(self.porous.zones):

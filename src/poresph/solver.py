@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .case import (Case, FreeSurfaceRule, PPESource, PressureGradient, ShiftingLaw,
+from .case import (Case, FreeSurfaceRule, Integrator, PPESource, PressureGradient, ShiftingLaw,
                    SurfaceCondition, SurfaceDepth, TimeStepping, WallPressure, WallWetting)
 from .numerics import freesurface as fs
 from .numerics import integrate, operators, ppe
@@ -196,6 +196,9 @@ class Simulation:
         self.grad_flux = sph.pressure_gradient is PressureGradient.CORRECTED
         self.shift_law = (shift.LAW_VELOCITY if sph.shifting_law is ShiftingLaw.VELOCITY
                           else shift.LAW_FIXED)
+        # how far into the step r*, where the PPE is solved, lies (time.integrator)
+        self.solve_at = (0.5 if self.case.time.solve_point(pp.source) is Integrator.MIDPOINT
+                         else 1.0)
 
     # -- time step -------------------------------------------------------------
     def choose_dt(self, until: float | None = None) -> float:
@@ -221,7 +224,8 @@ class Simulation:
         return dt
 
     def step(self, until: float | None = None) -> None:
-        """One projection step (docs/method.md 3); ``until``: the next output time."""
+        """One projection step (docs/method.md 3); ``until``: the next output time. r*, where
+        the pressure is solved, is r_t + dt u*/2 (midpoint) or r_t + dt u* (the paper's)."""
         dt = self._time_step(until)
         with self.timers("neighbours"):
             self.neighbours.update(self.P.x, self.P.y)
@@ -283,7 +287,7 @@ class Simulation:
                                    self.case.fluid.viscosity, nf, self.pairs, self.h,
                                    self.kernel, self.ax, self.ay)
         integrate.predictor(P.x, P.y, P.u, P.v, self.ax, self.ay, dt, nf, self.us, self.vs,
-                            self.xs, self.ys)
+                            self.xs, self.ys, self.solve_at)
         if self.porous is not None:
             self._porous_predictor(dt)
         if self.paddle is not None:
@@ -319,18 +323,23 @@ class Simulation:
         return float(level[0]) - self.case.domain.water_depth
 
     def _move_paddle(self, dt) -> None:
-        """The paddle at t + dt: where the pressure is solved (r*) and where the step
-        ends; u* of its particles is its velocity then, the walls' continuation of the
-        water's velocity is taken relative to it (operators.wall_velocities)."""
+        """The paddle at t + dt, where the step ends, and at r* as far into the step as the
+        water (time.integrator); u* of its particles is its velocity at t + dt, the walls'
+        continuation of the water's velocity is taken relative to it
+        (operators.wall_velocities)."""
         P, pad = self.P, self.paddle
+        idx = P.n_fluid + pad.rows
+        before = P.x[idx].copy(), P.y[idx].copy()
         motion = None  # the prescribed one
         if self.case.paddle.absorption:
             motion = pad.absorbing_motion(P, self.t, dt, self._paddle_surface(),
                                           self.case.domain.water_depth,
                                           self.case.fluid.gravity)
             self._paddle_in_tank(motion[0])
-        pad.place(self.t + dt, P, ((self.xs, self.ys),), motion)
-        idx = P.n_fluid + pad.rows
+        pad.place(self.t + dt, P, (), motion)
+        f = self.solve_at
+        self.xs[idx] = (1.0 - f) * before[0] + f * P.x[idx]
+        self.ys[idx] = (1.0 - f) * before[1] + f * P.y[idx]
         self.us[idx] = P.u[idx]
         self.vs[idx] = P.v[idx]
         pad.acceleration_into(P, self.wall_ax, self.wall_ay)
@@ -354,7 +363,8 @@ class Simulation:
                                          x0, x1, z.porosity, pf.width, self.dr,
                                          self._partner_tmp)
                 np.maximum(pf.partner, self._partner_tmp, out=pf.partner)
-        integrate.advance(P.x, P.y, self.us, self.vs, dt, nf, self.advect, self.xs, self.ys)
+        integrate.advance(P.x, P.y, self.us, self.vs, dt, nf, self.advect, self.xs, self.ys,
+                          self.solve_at)
 
     def _free_surface(self) -> None:
         """At r*: rho* (5), the free-surface particles (20), the dry walls, the correction

@@ -20,22 +20,23 @@ def land_on(dt: float, remaining: float) -> float:
 
 
 @njit(cache=True)
-def predictor(x, y, u, v, ax, ay, dt, n_fluid, us, vs, xs, ys):
-    """(6)-(8): u* = u_t + a dt and r* = r_t + u* dt for the fluid; a = g + nu lap u (+ ...)."""
+def predictor(x, y, u, v, ax, ay, dt, n_fluid, us, vs, xs, ys, frac):
+    """(6)-(8): u* = u_t + a dt and r* = r_t + frac u* dt for the fluid; a = nu lap u (+ ...);
+    frac = 1 the paper's (8), 1/2 the midpoint (the positions the pressure is solved at)."""
     for i in range(n_fluid):
         us[i] = u[i] + ax[i] * dt
         vs[i] = v[i] + ay[i] * dt
-        xs[i] = x[i] + us[i] * dt
-        ys[i] = y[i] + vs[i] * dt
+        xs[i] = x[i] + us[i] * dt * frac
+        ys[i] = y[i] + vs[i] * dt * frac
 
 
 @njit(cache=True)
-def advance(x, y, us, vs, dt, n_fluid, advect, xs, ys):
-    """(8) again, r* = r_t + u* dt / n_a, after u* was changed (porous drag, interface
+def advance(x, y, us, vs, dt, n_fluid, advect, xs, ys, frac):
+    """(8) again, r* = r_t + frac u* dt / n_a, after u* was changed (porous drag, interface
     matching); n_a = 1, or the porosity where particles move with the pore velocity."""
     for i in range(n_fluid):
-        xs[i] = x[i] + us[i] * dt * advect[i]
-        ys[i] = y[i] + vs[i] * dt * advect[i]
+        xs[i] = x[i] + us[i] * dt * advect[i] * frac
+        ys[i] = y[i] + vs[i] * dt * advect[i] * frac
 
 
 @njit(cache=True)
