@@ -55,26 +55,14 @@ def left_minus_right(sim) -> float:
             - np.sum(m[~left] * y[~left]) / np.sum(m[~left]))
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "known defect: the period is 1.9-2.0 % long at dr = 0.02 m (0.9 % at 0.01 m; about 2.5 % "
-    "as the time step goes to zero). The surface particles stand delta = dr/2 under the "
-    "surface they carry and move with the water there, slower than the surface by "
-    "k delta coth(k d) (5.6 % here): with delta taken from the cell's width along the "
-    "surface (its area over it; ppe.surface_depth = 'stretched', not the default: the "
-    "solitary wave then reads 2.8 % low, docs/numerics.md) the period comes within 1 %. Before the walls' first-order pressure extrapolation the test passed (0.4 %) "
-    "by a cancellation with the time step's error (1.3 % at C = 0.15)"))
 def test_standing_wave_has_the_linear_period():
     """The restoring force and the inertia: the sloshing period within 1 % of
-    omega^2 = g k tanh(k d), from the zero crossings of the left-right difference."""
+    omega^2 = g k tanh(k d), from the zero crossings of the left-right difference
+    (-0.8 % measured at C = 0.3, the time step's share). The surface particles' depth
+    under the surface follows their cell's thickness (ppe.surface_depth = "stretched");
+    with half a spacing (fixed, the default until 2026-12-15) they stood too shallow
+    under the crest and the period was 2.0 % long."""
     assert _period(standing_wave(0.004)) == pytest.approx(PERIOD, rel=0.01)
-
-
-def test_stretched_surface_depth_gives_the_linear_period():
-    """ppe.surface_depth = "stretched": the surface particles' depth follows their cell's
-    thickness, so the surface moves as the water's surface does; the period within 1 %
-    (-0.8 % measured at C = 0.3, the time step's share; -0.4 % at C = 0.1; fixed: +2.0 %)."""
-    sim = standing_wave(0.004, '[ppe]\nsurface_depth = "stretched"\n')
-    assert _period(sim) == pytest.approx(PERIOD, rel=0.01)
 
 
 def _period(sim) -> float:

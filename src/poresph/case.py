@@ -180,7 +180,7 @@ class SPH(_Section):
         None, gt=0, lt=1, description="threshold of the free-surface test: beta of rho* < beta rho0 (density, default 0.98) or the fraction of div r of a full lattice (divergence, default 0.75, Lee et al.'s 1.5 of 2) [-]")
     wall_wetting: WallWetting = Field(
         WallWetting.GEOMETRIC,
-        description="which fixed (wall, dummy) particles hold water: geometric (water within half a spacing below the wall particle's height) or fill (the former rule: the water fills sph.wall_dry_threshold of its support; with its flickering walls the tank does not hold still water, docs/numerics.md)")
+        description="which fixed (wall, dummy) particles hold water: geometric (water within half a spacing below the wall particle's height) or fill (the former rule: the water fills sph.wall_dry_threshold of its support; it flags submerged walls dry where the water beside them loosens; with the fixed surface depth its flickering walls moved still water, docs/numerics.md)")
     wall_dry_threshold: float = Field(0.98, gt=0, lt=1, description="with wall_wetting = \"fill\": fixed particles are dry (p = 0) where the water fills less than this fraction of the water-accessible part of their support [-]")
     wall_pressure: WallPressure = Field(
         WallPressure.NEUMANN,
@@ -284,8 +284,8 @@ class PPE(_Section):
         SurfaceCondition.OFFSET,
         description="pressure of the flagged free-surface particles: offset (that of their depth below the surface, which lies half a spacing above them, docs/method.md section 10) or dirichlet (p = 0 at the particle, the paper); ghost is deprecated and read as offset")
     surface_depth: SurfaceDepth = Field(
-        SurfaceDepth.FIXED,
-        description="with surface_condition = offset, the depth of a surface particle under the surface: fixed (half a spacing) or stretched (half its cell's thickness, its area over its width along the surface: the surface moves with the flow's stretch; the standing wave's period within 0.4 %, the solitary wave's position within 4 mm, its amplitude 2.8 % low at dr = 0.01 m, docs/numerics.md)")
+        SurfaceDepth.STRETCHED,
+        description="with surface_condition = offset, the depth of a surface particle under the surface: stretched (half its cell's thickness, its area over its width along the surface: the surface it carries is the surface the colour function reads, and moves with the flow's stretch; the standing wave's period within 1 %, the solitary wave's position within 4 mm at dr = 0.01 m) or fixed (half a spacing, until 2026-12-15: too shallow under a crest, the standing wave's period 2 % long, the solitary wave 0.9 % slow, docs/numerics.md)")
 
 
 class PorousModel(enum.Enum):
