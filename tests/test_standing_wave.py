@@ -112,9 +112,9 @@ def _kinetic_energy_peaks(sim, half_periods: int) -> list[float]:
 def test_walls_pressure_extrapolation_keeps_more_of_the_energy():
     """The walls' pressure extrapolated with the water's acceleration along them
     (ppe.add_water_tangential_acceleration): after one period the kinetic-energy peak
-    keeps more than 0.85 of the first (0.88 measured; with the paper's predictor
-    positions 0.83, and 0.75 there with the mean of the neighbours' pressure, the
-    former rows). A guard of the fix, not the physics' bound (that is the strict xfail
+    keeps more than 0.85 of the first (0.974 measured with the projected wall rows, 0.881
+    with the Neumann rows alone; with the paper's predictor positions 0.922 and 0.83, and
+    0.75 there with the mean of the neighbours' pressure, the former rows). A guard of the fix, not the physics' bound (that is the strict xfail
     below)."""
     peaks = _kinetic_energy_peaks(standing_wave(0.004), 3)
     assert peaks[2] > 0.85 * peaks[0]
@@ -134,15 +134,23 @@ def test_midpoint_solve_removes_the_predictors_damping():
     assert gain == pytest.approx(math.exp(math.pi * OMEGA * sim.dt), rel=0.015)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "known defect: a standing wave loses energy at the coarse flume resolution; at "
-    "dr = 0.02 m (10 rows, A = 0.2 dr, C = 0.3) its kinetic-energy peak falls by about "
-    "6 % every half period (8.6 % with the paper's predictor positions, 11-14 % before "
-    "the walls' first-order pressure extrapolation), nearly all of it with the time "
-    "step (the approximate projection's memory relaxes once a step), and from a "
-    "wave of A = 0.35 dr the wall's corners later make it grow (docs/numerics.md, "
-    "'Standing waves at a wall')"))
 def test_standing_wave_keeps_its_energy():
-    """Over one period the kinetic-energy peak stays within 5 % of the first."""
-    peaks = _kinetic_energy_peaks(standing_wave(0.004), 3)
-    assert peaks[2] >= 0.95 * peaks[0]
+    """Over three periods the kinetic-energy peak stays within 10 % of the first, and does
+    not grow above it by more than 5 % (A = 0.2 dr, C = 0.3; measured with the projected
+    wall rows: 0.974 of the first peak after one period, 0.924 after three, period 0.9985
+    of theory). With the Neumann rows alone (sph.wall_pressure = "neumann", the
+    default until 2026-12-15) 6 % was lost every half period: the walls' rows had no
+    divergence row at the wall, and the projection left a residual divergence there
+    (docs/numerics.md, 'Standing waves at a wall'). Checked to fail with them."""
+    peaks = _kinetic_energy_peaks(standing_wave(0.004), 7)
+    assert peaks[6] >= 0.9 * peaks[0]
+    assert max(peaks) <= 1.05 * peaks[0]
+
+
+def test_neumann_walls_damp_the_standing_wave():
+    """The former wall rows, kept as a choice, lose more than 5 % over one period: the
+    damping the projected rows remove (0.881 of the first peak kept after one period,
+    against 0.974 with them)."""
+    sim = standing_wave(0.004, extra='[sph]\nwall_pressure = "neumann"\n')
+    peaks = _kinetic_energy_peaks(sim, 3)
+    assert peaks[2] < 0.95 * peaks[0]

@@ -110,7 +110,8 @@ def test_still_porous_tank_stays_still_for_two_seconds(model):
 
 # --- every option branch ----------------------------------------------------------------
 
-HOLDS = [("sph", "wall_pressure", '"mirror"'), ("ppe", "surface_condition", '"dirichlet"'),
+HOLDS = [("sph", "wall_pressure", '"mirror"'), ("sph", "wall_pressure", '"neumann"'),
+         ("ppe", "surface_condition", '"dirichlet"'),
          ("sph", "free_surface", '"density"'), ("sph", "pressure_gradient", '"difference"'),
          ("ppe", "source", '"mixed"'), ("ppe", "source", '"density_invariant"'),
          ("ppe", "laplacian_correction", "true"), ("ppe", "harmonic_mean", "false"),

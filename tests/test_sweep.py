@@ -39,13 +39,15 @@ metric = "crest_position_error_m"
 x = "amplitude"
 hue = "shifting"
 """
+# the second point's water falls 13 spacings in a step and passes through the floor (at
+# dt = 0.01 s it did with the Neumann wall rows, not with the projected ones)
 FAILING = """\
 base = "tiny.toml"
 [set]
 "time.end" = 0.06
 [[zip]]
 "fluid.gravity" = [9.81, 1000.0]
-"time.dt" = [0.001, 0.01]
+"time.dt" = [0.001, 0.02]
 """
 
 

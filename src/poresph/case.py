@@ -94,6 +94,10 @@ class WallPressure(enum.Enum):
     # every fixed particle (wall and dummy rows) is a PPE unknown with a Neumann row for
     # the wall at rest, dP/dn = 0 (dp/dn = rho0 g.n); docs/numerics.md
     NEUMANN = "neumann"
+    # the Neumann rows, and each wall particle's row carries the divergence of the water
+    # beside it as well (the wall particle is water at rest across the wall for the
+    # projection); the dummies keep the Neumann rows. docs/numerics.md
+    PROJECTED = "projected"
     # the paper (docs/method.md 4, 9): wall row in the PPE with the fluid's source, dummies
     # copy the pressure of the wall particle they stand behind plus rho g dy
     MIRROR = "mirror"
@@ -183,8 +187,8 @@ class SPH(_Section):
         description="which fixed (wall, dummy) particles hold water: geometric (water within half a spacing below the wall particle's height) or fill (the former rule: the water fills sph.wall_dry_threshold of its support; it flags submerged walls dry where the water beside them loosens; with the fixed surface depth its flickering walls moved still water, docs/numerics.md)")
     wall_dry_threshold: float = Field(0.98, gt=0, lt=1, description="with wall_wetting = \"fill\": fixed particles are dry (p = 0) where the water fills less than this fraction of the water-accessible part of their support [-]")
     wall_pressure: WallPressure = Field(
-        WallPressure.NEUMANN,
-        description="wall/dummy pressure: neumann (all fixed particles PPE unknowns with rows for a wall at rest, dP/dn = 0) or mirror (the paper: wall rows with the water's divergence, dummies copy their wall particle; lets particles through the floor in the dam break, docs/numerics.md)")
+        WallPressure.PROJECTED,
+        description="wall/dummy pressure: projected (all fixed particles PPE unknowns with rows that extrapolate the water's pressure into the wall, the wall particles' rows with the divergence of the water beside them as well: a standing wave keeps its energy), neumann (the same rows without the divergence: the default until 2026-12-15; it damps waves at walls and floors) or mirror (the paper: wall rows with the water's divergence, dummies copy their wall particle; lets particles through the floor in the dam break, docs/numerics.md)")
     shifting: float = Field(5.0, ge=0, le=100, description="particle-shifting coefficient A (docs/method.md section 10); 0 = off [-]")
     shifting_law: ShiftingLaw = Field(
         ShiftingLaw.VELOCITY,

@@ -109,7 +109,7 @@ SIMULATION_OWN = ("t", "step_count", "dt", "P", "outflow", "solver", "neighbours
 SIMULATION_REBUILT = (
     # configuration, from the case
     "case", "dr", "h", "kernel", "rho0", "body", "up", "all_fixed", "n_unknowns",
-    "vol0", "wall_map", "diag_scale", "ref_table", "offset_surface", "grad_flux",
+    "vol0", "wall_map", "_is_wall", "diag_scale", "ref_table", "offset_surface", "grad_flux",
     "shift_law", "stretched_depth", "solve_at", "_density_rule", "_dry_walls", "_fluid_source", "_wall_source", "_gradient",
     # the porosity field: rebuilt from the positions, by the constructor and every step
     "porous", "coef", "grad_scale", "rho_ref", "vol", "delta", "lap_scale",

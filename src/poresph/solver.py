@@ -35,7 +35,7 @@ from .physics import fluid
 from .physics.kernels import SUPPORT_RADIUS, lattice_kernel_sum, lattice_position_divergence
 from .setup.paddle import paddle_motion
 from .setup.solids import solid_polygons
-from .state import Particles
+from .state import Kind, Particles
 
 
 class SimulationStopped(Exception):
@@ -155,6 +155,9 @@ class Simulation:
         # their wall particle's P afterwards); mapping them onto their wall particle's
         # column would make the matrix unsymmetric
         self.wall_map = np.zeros(0, np.int64)
+        # the wall particles among the fixed ones (index i - n_fluid, as their normals;
+        # removing water does not change it): sph.wall_pressure = "projected"
+        self._is_wall = P.kind[P.n_fluid:] == Kind.WALL
         self.diag_scale = 8.0 / (self.rho0 * dr * dr)
         # the Laplacian's lattice scale over rho0 and the complete lattice's div r, per
         # particle (they differ in a medium with pore advection: porous_field.py)
@@ -185,7 +188,9 @@ class Simulation:
         self._fluid_source = {PPESource.DIVERGENCE_FREE: self._source_divergence,
                               PPESource.MIXED: self._source_mixed,
                               PPESource.DENSITY_INVARIANT: self._source_density}[pp.source]
-        self._wall_source = (self._neumann_rows if self.all_fixed else self._mirror_rows)
+        self._wall_source = {WallPressure.PROJECTED: self._projected_rows,
+                             WallPressure.NEUMANN: self._neumann_rows,
+                             WallPressure.MIRROR: self._mirror_rows}[sph.wall_pressure]
         self._gradient = {PressureGradient.CORRECTED: self._gradient_corrected,
                           PressureGradient.DIFFERENCE: self._gradient_difference,
                           PressureGradient.SYMMETRIC: self._gradient_symmetric}[
@@ -538,6 +543,16 @@ class Simulation:
         ppe.moving_wall_source(pos, pairs, part, nf, nu, self.status, self.h, self.kernel,
                                self.case.ppe.harmonic_mean, self.rho0, ax, ay, self._fk,
                                self.rhs)
+
+    def _projected_rows(self, pos, pairs, part, dt) -> None:
+        """The Neumann rows, the wall particles' with the divergence of the water beside
+        them as well (ppe.add_wall_divergence_source)."""
+        P, nf = self.P, self.P.n_fluid
+        self._neumann_rows(pos, pairs, part, dt)
+        ppe.add_wall_divergence_source(pos, pairs, self.vol, (self.ue, self.ve),
+                                       (self.us, self.vs), (P.normal_x, P.normal_y),
+                                       self._is_wall, nf, self.n_unknowns, self.status,
+                                       self.h, self.kernel, dt, self.rhs)
 
     def _mirror_rows(self, pos, pairs, part, dt) -> None:
         P = self.P

@@ -55,7 +55,8 @@ SPRAY_NEIGHBOURS = 3  # at most this many other fluid particles in its support: 
 RECORD = {"t": np.float64, "id": np.int64, "x": np.float64, "y": np.float64,
           "u": np.float64, "v": np.float64, "mass": np.float64, "side": np.int8}
 # Simulation attributes that are arrays but not per particle (never compacted)
-NOT_PER_PARTICLE = frozenset({"body", "up", "wall_map", "_moved", "_wk", "_fk"})
+NOT_PER_PARTICLE = frozenset({"body", "up", "wall_map", "_moved", "_wk", "_fk",
+                              "_is_wall"})  # (per fixed particle: removal keeps it)
 
 
 @dataclass(frozen=True)

@@ -264,6 +264,56 @@ def mirror_wall_source(pos, pairs, vol, vel, n_fluid, n_rows, status, h, kernel,
 
 
 @njit(cache=True, parallel=True)
+def add_wall_divergence_source(pos, pairs, vol, vel, own, normal, is_wall, n_fluid, n_rows,
+                               status, h, kernel, dt, rhs):
+    """Wall rows of sph.wall_pressure = "projected": add to the Neumann row of each unknown
+    wall particle i (``is_wall``, index i - n_fluid; dummies keep their rows as they are)
+    the divergence source of the water beside it, -div u*_i / dt (flipped sign, as the
+    fluid rows), div u*_i = sum_j V_j (u*_j - u_ref) . r_ij F_ij over its fluid
+    neighbours j.
+
+    The wall particle then stands for the water at the wall in the projection, as in
+    the paper's wall rows (docs/method.md section 4; Koshizuka & Oka 1996's wall
+    particles), while the dummies behind it extrapolate the pressure: with the Neumann
+    rows alone the water over a floor or beside a wall had no divergence row at the
+    wall, the projection left a residual divergence there that the next steps took out,
+    and a standing wave lost 11 % of its energy a half period at dr = 0.02 m
+    (docs/numerics.md, "Standing waves at a wall"). The reference velocity u_ref is the
+    wall's own velocity across it (at rest, or a paddle's: water that moves with a
+    paddle does not compress against it) and the water's along it (the tangential part of
+    the continuation ``vel`` carries into the walls, operators.wall_velocities): the
+    support of a wall particle near the surface is cut, and water sliding along the wall
+    read there as a divergence proportional to its speed (a standing wave then grew from
+    its fifth half period). ``vel`` = (u, v) of the water continued into the walls,
+    ``own`` = the particles' own (u, v), ``normal`` the fixed particles' unit normals."""
+    x, y = pos
+    ptr, idx = pairs
+    ue, ve = vel
+    uo, vo = own
+    nxw, nyw = normal
+    for i in prange(n_fluid, n_rows):
+        w = i - n_fluid
+        if status[i] != UNKNOWN or not is_wall[w]:
+            continue
+        nx = nxw[w]
+        ny = nyw[w]
+        along = -ny * ue[i] + nx * ve[i]
+        across = nx * uo[i] + ny * vo[i]
+        ur = -ny * along + nx * across
+        vr = nx * along + ny * across
+        s = 0.0
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            if j >= n_fluid:
+                continue
+            dx = x[i] - x[j]
+            dy = y[i] - y[j]
+            f = kernel_gradient_factor(math.sqrt(dx * dx + dy * dy), h, kernel)
+            s += vol[j] * ((ue[j] - ur) * dx + (ve[j] - vr) * dy) * f
+        rhs[i] -= s / dt
+
+
+@njit(cache=True, parallel=True)
 def moving_wall_source(pos, pairs, part, n_fluid, n_rows, status, h, kernel, harmonic, rho0,
                        ax, ay, fk, rhs):
     """Right-hand sides of the Neumann rows: the pressure extrapolated into the wall with
