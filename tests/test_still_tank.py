@@ -117,7 +117,8 @@ HOLDS = [("sph", "wall_pressure", '"mirror"'), ("sph", "wall_pressure", '"neuman
          ("ppe", "laplacian_correction", "true"), ("ppe", "harmonic_mean", "false"),
          ("ppe", "clamp_negative", "false"), ("ppe", "multigrid", '"classical"'),
          ("sph", "kernel", '"cubic_spline"'), ("sph", "shifting", "0"),
-         ("ppe", "surface_depth", '"fixed"'), ("sph", "wall_wetting", '"fill"')]
+         ("ppe", "surface_depth", '"fixed"'), ("sph", "wall_wetting", '"fill"'),
+         ("sph", "surface_scan", "false")]
 # branches that do not hold still water; the schema says so for each (wall_wetting =
 # "fill" was one until the surface depth followed the cells: max speed 7.4 mm/s in 0.5 s
 # with the fixed depth, 2e-6 m/s with the stretched one)

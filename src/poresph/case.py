@@ -182,6 +182,8 @@ class SPH(_Section):
         FreeSurfaceRule.DIVERGENCE, description="free-surface test: divergence (div r, Lee et al. 2008) or density (the paper's (20))")
     free_surface_threshold: float | None = Field(
         None, gt=0, lt=1, description="threshold of the free-surface test: beta of rho* < beta rho0 (density, default 0.98) or the fraction of div r of a full lattice (divergence, default 0.75, Lee et al.'s 1.5 of 2) [-]")
+    surface_scan: bool = Field(
+        True, description="besides the free-surface rule, flag a particle with a cut support as surface where no water lies above it along its normal (Marrone et al. 2010's scan; it finds the top particles of a row the flow squeezed, under a tall wave's crest, that div r or rho* take for interior; false: the rule alone, the default until 2026-12-15)")
     wall_wetting: WallWetting = Field(
         WallWetting.GEOMETRIC,
         description="which fixed (wall, dummy) particles hold water: geometric (water within half a spacing below the wall particle's height) or fill (the former rule: the water fills sph.wall_dry_threshold of its support; it flags submerged walls dry where the water beside them loosens; with the fixed surface depth its flickering walls moved still water, docs/numerics.md)")

@@ -115,7 +115,7 @@ SIMULATION_REBUILT = (
     "porous", "coef", "grad_scale", "rho_ref", "vol", "delta", "lap_scale",
     "full_divergence", "inv_rho", "depth",
     # workspace that each step fills before it reads it
-    "xs", "ys", "us", "vs", "ue", "ve", "wall_slope", "ax", "ay", "rho_fixed",
+    "xs", "ys", "us", "vs", "ue", "ve", "fill", "wall_slope", "ax", "ay", "rho_fixed",
     "p_surface", "pd", "_assembly", "_pair_store", "_wk", "_fk",
     "status", "band", "div", "rhs", "lxx", "lxy", "lyy", "corrected", "gcx", "gcy",
     "colour", "damp", "shift_x", "shift_y", "_moved", "_partner_tmp",

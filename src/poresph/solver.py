@@ -108,6 +108,7 @@ class Simulation:
         self.xs, self.ys = P.x.copy(), P.y.copy()  # r*
         self.us, self.vs = np.zeros(n), np.zeros(n)  # u*
         self.ue, self.ve = np.zeros(n), np.zeros(n)  # u*, and continued into the walls
+        self.fill = np.zeros(n)  # the fluid part of div r over its room (the surface scan)
         self.wall_slope = np.zeros(n)  # d u_n / dn of the water at each wall particle
         self.ax, self.ay = np.zeros(n), np.zeros(n)
         self.gx, self.gy = np.zeros(n), np.zeros(n)  # grad P / rho0
@@ -382,10 +383,12 @@ class Simulation:
         fs.density_and_divergence_surface(
             pos, pairs, P.mass, self.vol, self.n_unknowns, nf, self.h, self.kernel,
             self.full_divergence, self.case.sph.surface_threshold, self.rho_star,
-            self.rho_fixed, P.surface, wk, fk)
+            self.rho_fixed, P.surface, wk, fk, self.fill, self.gcx, self.gcy)
         if self._density_rule:
             fs.density_surface(self.rho_star, self.rho_fixed, self.rho_ref,
                                self.case.sph.surface_threshold, nf, P.surface)
+        if self.case.sph.surface_scan:  # top particles of a squeezed row (freesurface.py)
+            fs.scan_surface(pos, pairs, nf, self.h, self.fill, self.gcx, self.gcy, P.surface)
         self._dry_walls(pos, pairs)
         fs.dummies_follow_walls(P.wall_of_dummy, P.n_rows, P.surface)
         # the fixed particles' velocities first: the correction matrices' pass takes

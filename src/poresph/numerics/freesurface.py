@@ -10,6 +10,20 @@ Detection (``sph.free_surface``):
 - ``density`` (the paper's (20)): rho*_i < beta rho_ref on the water-accessible part of
   the support, rho*_i - B_i < beta (rho_ref - B_i), B_i the fixed particles' share.
 
+Either rule misses a top particle whose row the flow has squeezed together: under the
+crest of a tall solitary wave (a/d = 0.5) the water's columns are a third narrower than
+they started, the top row's particles 0.6 dr apart, and their div r passes the
+threshold although there is no water above them. So (``sph.surface_scan``, default on)
+a particle with a cut support (its fluid part below SCAN_FILL of the room) that neither
+rule flags is a surface particle too where no water lies in the region above it along
+its outward normal n_i = -grad C_i / |grad C_i| (Marrone et al. 2010's scan, with the
+smoothing length h as its size, T = r_i + h n_i): no particle j, fluid or fixed, with
+|r_j - T| < h beyond sqrt(2) h of i, nor with |n . (r_j - T)| + |t . (r_j - T)| < h
+within it. The second row under a flat surface has the top row's particle in that
+region, at 0.3 dr from T; a particle on the floor whose disordered support tilts its
+normal into the floor has the wall's particles there (with the water alone as blockers
+the scan flagged such particles, 24 spacings deep).
+
 Wet and dry walls. A fixed (wall or dummy) particle holds water where there is water at
 its height: a wall particle is wet when a fluid neighbour lies no more than half a
 spacing below it along gravity, dry otherwise (above the waterline, or beside a film
@@ -104,16 +118,25 @@ def surface_pressure(gc, acc, body, n_fluid, surface, delta, rho0, offset, p):
         p[i] = rho0 * delta[i] * push if push > 0.0 else 0.0
 
 
+# the scan looks at particles whose support the surface cuts: their fluid part of div r
+# below this fraction of the room (the second row under a flat surface fills more than
+# 0.9 of it, the interior 1)
+SCAN_FILL = 0.97
+
+
 @njit(cache=True, parallel=True)
 def density_and_divergence_surface(pos, pairs, mass, vol, n_rows, n_fluid, h, kernel, full,
-                                   threshold, rho, rho_fixed, surface, wk, fk):
+                                   threshold, rho, rho_fixed, surface, wk, fk, fill, gcx,
+                                   gcy):
     """In one pass over the neighbour lists: rho* = sum_j m_j W_ij (self included) and its
     fixed particles' part for rows < n_rows (the sums of physics/fluid.py
     density_summation, term for term), and the free-surface flags of the fluid by the
     divergence of position (module docstring): div r_i = -sum_j V_j r_ij . grad_i W_ij,
     its fluid part below ``threshold`` times (``full`` minus the fixed part). ``wk``, ``fk``
     receive W and F of each pair of the rows < n_rows, as operators.pair_kernel_values
-    gives them (the later passes at these positions read them)."""
+    gives them (the later passes at these positions read them). For the scan
+    (``scan_surface``): ``fill`` receives the fluid part over the room, (gcx, gcy)
+    grad C_i = sum_j V_j grad_i W_ij over all neighbours (it points into the water)."""
     x, y = pos
     ptr, idx = pairs
     w0 = kernel_value(0.0, h, kernel)
@@ -122,6 +145,8 @@ def density_and_divergence_surface(pos, pairs, mass, vol, n_rows, n_fluid, h, ke
         b = 0.0
         df = 0.0
         db = 0.0
+        cx = 0.0
+        cy = 0.0
         fluid_row = i < n_fluid
         for k in range(ptr[i], ptr[i + 1]):
             j = idx[k]
@@ -145,6 +170,8 @@ def density_and_divergence_surface(pos, pairs, mass, vol, n_rows, n_fluid, h, ke
                     df += c
                 else:
                     db += c
+                cx += vol[j] * fkk * dx
+                cy += vol[j] * fkk * dy
         if fluid_row:
             s += mass[i] * w0
         else:
@@ -154,6 +181,47 @@ def density_and_divergence_surface(pos, pairs, mass, vol, n_rows, n_fluid, h, ke
         if fluid_row:
             room = max(full[i] - db, 0.1 * full[i])
             surface[i] = df < threshold * room
+            fill[i] = df / room
+            gcx[i] = cx
+            gcy[i] = cy
+
+
+@njit(cache=True, parallel=True)
+def scan_surface(pos, pairs, n_fluid, h, fill, gcx, gcy, surface):
+    """Marrone et al. (2010)'s scan (module docstring): flag as surface the unflagged
+    fluid particles with a cut support (``fill`` < SCAN_FILL) and no particle in the
+    region above them along their outward normal. ``surface`` is read and written
+    (the flags of the divergence or density rule in, with the scan's added out); a
+    particle's test reads only positions, so the order does not matter."""
+    x, y = pos
+    ptr, idx = pairs
+    reach2 = 2.0 * h * h
+    for i in prange(n_fluid):
+        if surface[i] or fill[i] >= SCAN_FILL:
+            continue
+        g = math.hypot(gcx[i], gcy[i])
+        if g == 0.0:
+            continue
+        nx = -gcx[i] / g
+        ny = -gcy[i] / g
+        tx = x[i] + h * nx
+        ty = y[i] + h * ny
+        open_above = True
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]  # fixed particles block it too: a scan into a wall finds no air
+            ex = x[j] - tx
+            ey = y[j] - ty
+            dx = x[j] - x[i]
+            dy = y[j] - y[i]
+            if dx * dx + dy * dy >= reach2:
+                blocked = ex * ex + ey * ey < h * h
+            else:
+                blocked = abs(nx * ex + ny * ey) + abs(-ny * ex + nx * ey) < h
+            if blocked:
+                open_above = False
+                break
+        if open_above:
+            surface[i] = True
 
 
 @njit(cache=True, parallel=True)
