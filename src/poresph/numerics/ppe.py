@@ -239,6 +239,22 @@ def density_invariant_source(rho_star, rho_ref, dt, n_fluid, status, rhs):
         rhs[i] = (rho_star[i] - r0) / (r0 * dt * dt) if status[i] == UNKNOWN else 0.0
 
 
+@njit(cache=True, inline="always")
+def _water_divergence_at(i, x, y, ptr, idx, vol, u, v, ur, vr, n_fluid, h, kernel):
+    """div u at fixed particle i from its fluid neighbours j alone,
+    sum_j V_j (u_j - u_ref) . r_ij F_ij, u_ref = (ur, vr): the wall rows' source."""
+    s = 0.0
+    for k in range(ptr[i], ptr[i + 1]):
+        j = idx[k]
+        if j >= n_fluid:
+            continue
+        dx = x[i] - x[j]
+        dy = y[i] - y[j]
+        f = kernel_gradient_factor(math.sqrt(dx * dx + dy * dy), h, kernel)
+        s += vol[j] * ((u[j] - ur) * dx + (v[j] - vr) * dy) * f
+    return s
+
+
 @njit(cache=True)
 def mirror_wall_source(pos, pairs, vol, vel, n_fluid, n_rows, status, h, kernel, dt, rhs):
     """Wall rows of the paper's wall treatment (sph.wall_pressure = "mirror"): the
@@ -251,16 +267,8 @@ def mirror_wall_source(pos, pairs, vol, vel, n_fluid, n_rows, status, h, kernel,
     for i in range(n_fluid, n_rows):
         if status[i] != UNKNOWN:
             continue
-        s = 0.0
-        for k in range(ptr[i], ptr[i + 1]):
-            j = idx[k]
-            if j >= n_fluid:
-                continue
-            dx = x[i] - x[j]
-            dy = y[i] - y[j]
-            f = kernel_gradient_factor(math.sqrt(dx * dx + dy * dy), h, kernel)
-            s += vol[j] * (us[j] * dx + vs[j] * dy) * f
-        rhs[i] = -s / dt
+        rhs[i] = -_water_divergence_at(i, x, y, ptr, idx, vol, us, vs, 0.0, 0.0, n_fluid, h,
+                                       kernel) / dt
 
 
 @njit(cache=True, parallel=True)
@@ -301,16 +309,8 @@ def add_wall_divergence_source(pos, pairs, vol, vel, own, normal, is_wall, n_flu
         across = nx * uo[i] + ny * vo[i]
         ur = -ny * along + nx * across
         vr = nx * along + ny * across
-        s = 0.0
-        for k in range(ptr[i], ptr[i + 1]):
-            j = idx[k]
-            if j >= n_fluid:
-                continue
-            dx = x[i] - x[j]
-            dy = y[i] - y[j]
-            f = kernel_gradient_factor(math.sqrt(dx * dx + dy * dy), h, kernel)
-            s += vol[j] * ((ue[j] - ur) * dx + (ve[j] - vr) * dy) * f
-        rhs[i] -= s / dt
+        rhs[i] -= _water_divergence_at(i, x, y, ptr, idx, vol, ue, ve, ur, vr, n_fluid, h,
+                                       kernel) / dt
 
 
 @njit(cache=True, parallel=True)
