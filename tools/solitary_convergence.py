@@ -9,12 +9,21 @@ Runs cases/solitary_rigid.toml once per particle spacing (a/d = 0.3, the time st
 the Courant rule, so dt scales with dr) and once per wave height a/d at the shipped
 spacing; prints a table and writes convergence.json and convergence.png (the sech^2
 crest amplitude over a against time, one line per run) into the output folder.
+
+The reference, x0 + c t and a constant amplitude, is that of a wave in an unbounded
+channel. The runs per wave height therefore go in a tank that holds the wave: the tank
+is lengthened (and the crest moved from the left wall) until the wave's sech^2 tails are
+below TAIL of a at both walls from the start to the end (``hold_wave``); a long low wave
+in the shipped tank (a/d = 0.1: 1/k = 0.73 m) meets its own image in the left wall at
+t = 0 and the right wall before the end, and its crest runs ahead of x0 + c t by that.
+``--shipped-tank`` runs them in the case file's tank instead.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import time
 from pathlib import Path
 
@@ -25,6 +34,25 @@ from poresph.runner import run_case
 from poresph.validate import read_csv
 
 KEYS = ("crest_height_error_max", "crest_position_error_max_m", "clamped_fraction_max")
+TAIL = 1e-3  # sech^2 tail at the walls, a fraction of a
+
+
+def hold_wave(case, amplitude: float) -> list[str]:
+    """Overrides that make the tank hold a solitary wave of this amplitude: its tails
+    below TAIL a at the left wall at t = 0 and at the right wall at time.end (the KdV
+    width and speed, k = sqrt(3 a / 4 d^3), c = sqrt(g (d + a)); a lengthened tank keeps
+    the shipped one's height and depth)."""
+    d, g = case.wave_depth, 9.81
+    reach = math.acosh(1.0 / math.sqrt(TAIL)) / math.sqrt(3.0 * amplitude / (4.0 * d ** 3))
+    travel = math.sqrt(g * (d + amplitude)) * case.time.end
+    x0 = max(case.wave.crest_x, reach)
+    length = max(case.domain.length, x0 + travel + reach)
+    out = []
+    if length > case.domain.length:
+        out.append(f"domain.length={round(length, 2)!r}")
+    if x0 > case.wave.crest_x:
+        out.append(f"wave.crest_x={round(x0, 2)!r}")
+    return out
 
 
 def _run(case_file, overrides, out, label):
@@ -51,14 +79,20 @@ def main() -> None:
     ap.add_argument("--dr", type=float, nargs="+", default=(0.02, 0.01, 0.005))
     ap.add_argument("--ratios", type=float, nargs="+", default=(0.1, 0.5))
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    ap.add_argument("--shipped-tank", action="store_true",
+                    help="run the wave heights in the case file's tank, not one that holds "
+                         "the wave (see the module text)")
     args = ap.parse_args()
     out = Path(args.out)
     base = load_case(args.case, args.set)
     d = base.wave_depth
     rows = [_run(args.case, args.set + [f"domain.particle_spacing={dr!r}"], out, f"dr_{dr:g}")
             for dr in args.dr]
-    rows += [_run(args.case, args.set + [f"wave.amplitude={r * d!r}"], out, f"a_{r:g}")
-             for r in args.ratios]
+    for r in args.ratios:
+        tank = [] if args.shipped_tank else hold_wave(base, r * d)
+        rows.append(_run(args.case, args.set + [f"wave.amplitude={r * d!r}"] + tank, out,
+                         f"a_{r:g}"))
+        rows[-1]["tank"] = tank
     print(f"{'run':>10} {'dr':>6} {'a/d':>5} {'particles':>9} {'steps':>6} "
           f"{'amp err max':>11} {'pos err max':>11} {'RMS/a 0.1/0.7/1.2':>20} "
           f"{'clamped':>8} {'wall s':>7}")
@@ -68,7 +102,8 @@ def main() -> None:
               f"{r['steps']:6d} {r['crest_height_error_max']:11.4f} "
               f"{1000 * r['crest_position_error_max_m']:9.1f}mm {rms:>20} "
               f"{r['clamped_fraction_max']:8.1e} {r['wall_s']:7.1f}"
-              + (f"  STOPPED: {r['stopped']}" if r["stopped"] else ""))
+              + (f"  STOPPED: {r['stopped']}" if r["stopped"] else "")
+              + (f"  ({' '.join(r['tank'])})" if r.get("tank") else ""))
     (out / "convergence.json").write_text(json.dumps(rows, indent=1))
     import matplotlib
     matplotlib.use("Agg")
