@@ -101,6 +101,25 @@ def _apply_zone(dist, n, width, sharp, n_w, alpha_w, beta_w, taken, porosity, al
 RAMP_WIDTH = 0.9
 
 
+def ramp_widths(case: Case) -> list[float]:
+    """Width B of each zone's interface band, in the order of case.porous.zones.
+
+    ``porous.interface_width`` where the case sets it; otherwise the paper's matching
+    layer B = dr, and for the volume-averaged ramp B = max(RAMP_WIDTH dr, d), d the zone's
+    grain diameter where its material gives one. A volume average holds at least a grain,
+    so its porosity cannot change over less than a grain's size: a bed of grains coarser
+    than the particle spacing has its ramp as wide as a grain, not as thin as the lattice
+    (CR35's crushed rock, d = 15.9 mm at dr = 5 mm: docs/numerics.md, "Porous interfaces").
+    A tight medium, where a sliver of its drag matters (RAMP_WIDTH above), is fine-grained
+    and keeps RAMP_WIDTH dr."""
+    dr = case.domain.particle_spacing
+    if case.porous.interface_width:
+        return [case.porous.interface_width] * len(case.porous.zones)
+    if case.porous.model is PorousModel.PAPER:
+        return [dr] * len(case.porous.zones)
+    return [max(RAMP_WIDTH * dr, z.material.grain_diameter or 0.0) for z in case.porous.zones]
+
+
 class PorousField:
     def __init__(self, case: Case, n: int):
         self.zones = zone_materials(case)
@@ -108,7 +127,8 @@ class PorousField:
         self.advection = case.porous.advection
         dr = case.domain.particle_spacing
         default = dr if self.sharp else RAMP_WIDTH * dr
-        self.width = case.porous.interface_width or default
+        self.width = case.porous.interface_width or default  # the paper's matching layer
+        self.widths = ramp_widths(case)
         self.alpha = np.zeros(n)
         self.beta = np.zeros(n)
         self._dist = np.zeros(n)
@@ -139,7 +159,7 @@ class PorousField:
         for k in self._order:
             z = self.zones[k]
             signed_distance(x, y, n, z.polygon, self._dist)
-            _apply_zone(self._dist, n, self.width, self.sharp, z.porosity, z.alpha, z.beta,
+            _apply_zone(self._dist, n, self.widths[k], self.sharp, z.porosity, z.alpha, z.beta,
                         self._taken, porosity, self.alpha, self.beta)
 
 
@@ -204,13 +224,14 @@ def wall_conductance(x, y, porosity, coef, n_fluid, n, pairs, h, kernel):
         coef[i] = max(ss / sw, IMPERMEABLE) if sw > 0.0 else 1.0
 
 
-def describe_zones(zones, model, width, nu, g) -> list[str]:
-        lines = [f"porous model: {model.value}, interface width B = {width:g} m"]
-        for z in zones:
+def describe_zones(zones, model, widths, nu, g) -> list[str]:
+        lines = [f"porous model: {model.value}"]
+        for z, width in zip(zones, widths):
             cf = "" if z.friction is None else f", c_f = {z.friction:.3g}"
             kh = porous.hydraulic_conductivity(z.permeability, nu, g)
             lines.append(f"zone {z.name!r}: n = {z.porosity:g}, k_p = {z.permeability:.3e} m2{cf}, "
-                         f"k_h = {kh:.3g} m/s, alpha = {z.alpha:.4g} 1/s, beta = {z.beta:.4g} 1/m")
+                         f"k_h = {kh:.3g} m/s, alpha = {z.alpha:.4g} 1/s, beta = {z.beta:.4g} 1/m, "
+                         f"interface width B = {width:g} m")
         return lines
 
 

@@ -53,12 +53,9 @@ def summary(log, case: Case, P, out_dir: Path) -> None:
              " with particle frames" if case.output.frames else "",
              ", ".join(f"{x:g}" for x in case.gauges.x) or "none")
     if case.porous.zones:
-        from ..case import PorousModel
-        from ..numerics.porous_field import RAMP_WIDTH, describe_zones, zone_materials
+        from ..numerics.porous_field import describe_zones, ramp_widths, zone_materials
         nu = case.fluid.viscosity / case.fluid.density
-        sharp = case.porous.model is PorousModel.PAPER
-        width = case.porous.interface_width or (1.0 if sharp else RAMP_WIDTH) * d.particle_spacing
-        for line in describe_zones(zone_materials(case), case.porous.model, width, nu,
+        for line in describe_zones(zone_materials(case), case.porous.model, ramp_widths(case), nu,
                                    case.fluid.gravity):
             log.info(line)
         from ..physics.closures import CLOSURES
