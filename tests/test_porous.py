@@ -8,7 +8,7 @@ import pytest
 
 from poresph.case import CaseError, load_case_text
 from poresph.geometry.zones import polygon_area, rectangle, signed_distance
-from poresph.numerics.porous_field import PorousField, drag_update, zone_materials
+from poresph.numerics.porous_field import PorousField, drag_update, ramp_widths, zone_materials
 from poresph.physics import porous
 
 
@@ -102,6 +102,26 @@ def test_porosity_field_sharp_or_ramped(model):
         assert np.sum((n > 0.39) & (n < 1.0)) >= 8
     mat = zone_materials(case)[0]
     assert mat.permeability == pytest.approx(1.02e-8, rel=0.01)
+
+
+@pytest.mark.parametrize("grain, width", [(0.0055, 0.009), (0.03, 0.03)])
+def test_volume_averaged_ramp_is_as_wide_as_a_grain(grain, width):
+    # B = max(0.9 dr, d): a bed of grains finer than the spacing keeps 0.9 dr, a coarse
+    # one ramps over a grain (porous_field.ramp_widths)
+    text = BED.format(model="volume_averaged").replace("0.0055", repr(grain))
+    case = load_case_text(text)
+    assert ramp_widths(case) == [pytest.approx(width)]
+    y = np.linspace(0.15, 0.25, 1001)
+    field = PorousField(case, y.size)
+    n = np.empty_like(y)
+    field.update(np.full_like(y, 0.5), y, n)
+    band = y[(n > 0.39 + 1e-9) & (n < 1.0 - 1e-9)]
+    assert band.max() - band.min() == pytest.approx(width, abs=3e-4)  # samples 1e-4 apart
+    assert n[np.argmin(np.abs(y - 0.2))] == pytest.approx(1 - 0.5 * 0.61, abs=1e-9)
+    assert ramp_widths(load_case_text(BED.format(model="paper").replace("0.0055", repr(grain)))) \
+        == [0.01]  # the paper's matching layer keeps B = dr
+    set_width = load_case_text(text.replace('[porous]', '[porous]\ninterface_width = 0.02'))
+    assert ramp_widths(set_width) == [0.02]
 
 
 @pytest.mark.parametrize("bad, key", [
