@@ -41,6 +41,8 @@ def _run(case_file, overrides, out, label):
             "steps": m["n_steps"], "wall_s": wall, "stopped": m["stopped"],
             "wave_height_mre": raw, "wave_height_mre_vs_rigid": vs_rigid,
             "reference_crest_height_error_max": m.get("reference_crest_height_error_max"),
+            "wave_height_mre_vs_rigid_energy": m.get("wave_height_mre_vs_rigid_energy"),
+            "clamped_fraction_max": m.get("clamped_fraction_max"),
             "x": damping["x"].tolist(), "model": damping["model"].tolist(),
             "theory": damping["theory"].tolist(), "x_ratio": ratio["x"].tolist(),
             "ratio": ratio["model"].tolist(), "ratio_theory": ratio["theory"].tolist()}
@@ -60,13 +62,15 @@ def main() -> None:
                          f"dr_{dr:g}"))
         print(f"dr = {dr:g}: {rows[-1]['wall_s']:.0f} s", flush=True)
     print(f"{'dr':>6} {'particles':>9} {'steps':>6} {'mre raw':>8} {'mre vs rigid':>12} "
-          f"{'H/H_i end':>9} {'H/H_rigid end':>13} {'theory end':>10} {'rigid amp err':>13} "
-          f"{'wall s':>7}")
+          f"{'vs energy':>9} {'H/H_i end':>9} {'H/H_rigid end':>13} {'theory end':>10} "
+          f"{'rigid amp err':>13} {'clamped':>8} {'wall s':>7}")
     for r in rows:
         print(f"{r['dr']:6.3f} {r['particles']:9d} {r['steps']:6d} {r['wave_height_mre']:8.4f} "
-              f"{r['wave_height_mre_vs_rigid']:12.4f} {r['model'][-1]:9.4f} "
+              f"{r['wave_height_mre_vs_rigid']:12.4f} "
+              f"{r['wave_height_mre_vs_rigid_energy'] or float('nan'):9.4f} {r['model'][-1]:9.4f} "
               f"{r['ratio'][-1]:13.4f} {r['ratio_theory'][-1]:10.4f} "
-              f"{r['reference_crest_height_error_max']:13.4f} {r['wall_s']:7.0f}"
+              f"{r['reference_crest_height_error_max']:13.4f} "
+              f"{r['clamped_fraction_max'] or 0.0:8.1e} {r['wall_s']:7.0f}"
               + (f"  STOPPED: {r['stopped']}" if r["stopped"] else ""))
     (out / "convergence.json").write_text(json.dumps(rows, indent=1))
     import matplotlib
