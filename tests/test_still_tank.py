@@ -13,7 +13,7 @@ that are marked in the schema (``poresph keys``) as not holding it.
 import numpy as np
 import pytest
 
-from poresph.case import Case, load_case_text
+from poresph.case import Case, CaseError, load_case_text
 from poresph.output.probes import SurfaceProbe
 from poresph.setup.tank import build_particles
 from poresph.solver import Simulation
@@ -151,6 +151,17 @@ def test_branches_that_move_still_water_are_marked(section, key, value):
         assert_still(f)
     field = Case.model_fields[section].annotation.model_fields[key]
     assert "does not hold still water" in field.description, key
+
+
+@pytest.mark.parametrize("form", ["difference", "symmetric"])
+def test_gradients_that_cannot_run_a_bed_are_refused_with_porous_zones(form):
+    # still water over a porous bed stopped within its first steps with either form
+    # (2026-12-22: a particle through the wall at t = 0.002 / 0.024 s; docs/numerics.md):
+    # refused before anything runs, naming the key
+    text = POROUS.format(end=0.5, model="volume_averaged") + f'[sph]\npressure_gradient = "{form}"\n'
+    with pytest.raises(CaseError, match="sph.pressure_gradient"):
+        load_case_text(text)
+    load_case_text(_branch("sph", "pressure_gradient", f'"{form}"'))  # no bed: allowed
 
 
 def test_walls_stay_wet_when_the_water_beside_them_loosens():

@@ -177,7 +177,7 @@ class SPH(_Section):
     smoothing_ratio: float = Field(1.3, ge=0.8, le=2.5, description="smoothing length h as a multiple of dr [-]")
     pressure_gradient: PressureGradient = Field(
         PressureGradient.CORRECTED,
-        description="grad p form in the corrector: corrected (Bonet & Lok, exact for linear p also at the surface and walls), difference, symmetric (Shao & Lo, the paper; not zero-order consistent: it does not hold still water, docs/numerics.md)")
+        description="grad p form in the corrector: corrected (Bonet & Lok, exact for linear p also at the surface and walls), difference, symmetric (Shao & Lo, the paper; not zero-order consistent: it does not hold still water, docs/numerics.md); difference and symmetric are refused with porous zones (they stop within the first steps)")
     free_surface: FreeSurfaceRule = Field(
         FreeSurfaceRule.DIVERGENCE, description="free-surface test: divergence (div r, Lee et al. 2008) or density (the paper's (20))")
     free_surface_threshold: float | None = Field(
@@ -584,6 +584,11 @@ class Case(_Section):
                 "(the paper's (11) asks for the density where the step ends, the particles "
                 "at r_t + dt u*); set time.integrator = \"predictor\" or leave it out, or "
                 "use ppe.source = \"divergence_free\"")
+        if self.porous.zones and self.sph.pressure_gradient is not PressureGradient.CORRECTED:
+            raise ValueError(
+                f"sph.pressure_gradient: \"{self.sph.pressure_gradient.value}\" does not run "
+                "porous zones (still water over a bed stops within its first steps, "
+                "docs/numerics.md); leave it out or set \"corrected\"")
         L, H = self.domain.length, self.domain.height
         self._solids_fit()
         for k, zone in enumerate(self.porous.zones):
