@@ -104,7 +104,7 @@ def test_porosity_field_sharp_or_ramped(model):
     assert mat.permeability == pytest.approx(1.02e-8, rel=0.01)
 
 
-@pytest.mark.parametrize("grain, width", [(0.0055, 0.009), (0.03, 0.03)])
+@pytest.mark.parametrize("grain, width", [(0.0055, 0.009), (0.025, 0.025)])
 def test_volume_averaged_ramp_is_as_wide_as_a_grain(grain, width):
     # B = max(0.9 dr, d): a bed of grains finer than the spacing keeps 0.9 dr, a coarse
     # one ramps over a grain (porous_field.ramp_widths)
@@ -122,6 +122,33 @@ def test_volume_averaged_ramp_is_as_wide_as_a_grain(grain, width):
         == [0.01]  # the paper's matching layer keeps B = dr
     set_width = load_case_text(text.replace('[porous]', '[porous]\ninterface_width = 0.02'))
     assert ramp_widths(set_width) == [0.02]
+
+
+def test_ramp_of_abutting_zones_leaves_no_water_between_them():
+    # an armour of 25 mm grains on a core of 5.5 mm at dr = 10 mm: one width for both
+    # (the coarser grain), so that across their contact the two fractions add up to 1
+    # (with each zone's own width a band of open water lay beside the contact, n up to
+    # 1 - 0.667 (1 - n_armour) in the armour's first row)
+    text = BED.format(model="volume_averaged") + """
+[[porous.zones]]
+x = [0.2, 0.8]
+y = [0.2, 0.3]
+material = { porosity = 0.45, grain_diameter = 0.025 }
+"""
+    case = load_case_text(text)
+    assert ramp_widths(case) == [pytest.approx(0.025)] * 2
+    y = np.linspace(0.15, 0.26, 1101)
+    field = PorousField(case, y.size)
+    n = np.empty_like(y)
+    field.update(np.full_like(y, 0.5), y, n)
+    assert n.max() <= 0.45 + 1e-9  # nowhere more open than the more open medium
+
+
+def test_ramp_ends_avoid_the_rows_beside_a_boundary():
+    # a grain of exactly dr would put the band's ends on the rows at dr/2 from the
+    # boundary (a tight neighbour's sliver of drag): taken as 0.9 dr, as RAMP_WIDTH is
+    case = load_case_text(BED.format(model="volume_averaged").replace("0.0055", "0.01"))
+    assert ramp_widths(case) == [pytest.approx(0.009)]
 
 
 @pytest.mark.parametrize("bad, key", [

@@ -105,19 +105,28 @@ def ramp_widths(case: Case) -> list[float]:
     """Width B of each zone's interface band, in the order of case.porous.zones.
 
     ``porous.interface_width`` where the case sets it; otherwise the paper's matching
-    layer B = dr, and for the volume-averaged ramp B = max(RAMP_WIDTH dr, d), d the zone's
-    grain diameter where its material gives one. A volume average holds at least a grain,
-    so its porosity cannot change over less than a grain's size: a bed of grains coarser
-    than the particle spacing has its ramp as wide as a grain, not as thin as the lattice
-    (CR35's crushed rock, d = 15.9 mm at dr = 5 mm: docs/numerics.md, "Porous interfaces").
-    A tight medium, where a sliver of its drag matters (RAMP_WIDTH above), is fine-grained
-    and keeps RAMP_WIDTH dr."""
+    layer B = dr, and for the volume-averaged ramp the coarsest zone's grain diameter d,
+    at least RAMP_WIDTH dr. A volume average holds at least a grain, so its porosity cannot
+    change over less than a grain's size: a bed of grains coarser than the particle
+    spacing has its ramp as wide as a grain, not as thin as the lattice (CR35's crushed
+    rock, d = 15.9 mm at dr = 5 mm: docs/numerics.md, "Porous interfaces"). One width for
+    all zones: where two zones of different widths abut, their fractions would not add
+    up to 1 beside the contact (a band of open water between an armour and its core).
+    As with RAMP_WIDTH, a width within 0.1 dr of an odd multiple m dr is taken as
+    (m - 0.1) dr, so that the band's ends do not fall on the lattice rows beside a zone
+    boundary (a tight medium's sliver of drag, above)."""
     dr = case.domain.particle_spacing
+    n = len(case.porous.zones)
     if case.porous.interface_width:
-        return [case.porous.interface_width] * len(case.porous.zones)
+        return [case.porous.interface_width] * n
     if case.porous.model is PorousModel.PAPER:
-        return [dr] * len(case.porous.zones)
-    return [max(RAMP_WIDTH * dr, z.material.grain_diameter or 0.0) for z in case.porous.zones]
+        return [dr] * n
+    grain = max((z.material.grain_diameter or 0.0 for z in case.porous.zones), default=0.0)
+    width = max(RAMP_WIDTH * dr, grain)
+    m = 2.0 * math.floor(0.5 * (width / dr + 0.1)) + 1.0  # the odd multiple nearest above
+    if abs(width / dr - m) < 0.1 - 1e-9:  # (0.9 dr and 1.1 dr keep their 0.05 dr margin)
+        width = (m - 0.1) * dr
+    return [width] * n
 
 
 class PorousField:
