@@ -8,7 +8,7 @@ import pytest
 
 from poresph.case import CaseError, load_case_text
 from poresph.geometry.zones import polygon_area, rectangle, signed_distance
-from poresph.numerics.porous_field import PorousField, drag_update, ramp_widths, zone_materials
+from poresph.numerics.porous_field import PorousField, drag_update, ramp_width, zone_materials
 from poresph.physics import porous
 
 
@@ -107,10 +107,10 @@ def test_porosity_field_sharp_or_ramped(model):
 @pytest.mark.parametrize("grain, width", [(0.0055, 0.009), (0.025, 0.025)])
 def test_volume_averaged_ramp_is_as_wide_as_a_grain(grain, width):
     # B = max(0.9 dr, d): a bed of grains finer than the spacing keeps 0.9 dr, a coarse
-    # one ramps over a grain (porous_field.ramp_widths)
+    # one ramps over a grain (porous_field.ramp_width)
     text = BED.format(model="volume_averaged").replace("0.0055", repr(grain))
     case = load_case_text(text)
-    assert ramp_widths(case) == [pytest.approx(width)]
+    assert ramp_width(case) == pytest.approx(width)
     y = np.linspace(0.15, 0.25, 1001)
     field = PorousField(case, y.size)
     n = np.empty_like(y)
@@ -118,10 +118,10 @@ def test_volume_averaged_ramp_is_as_wide_as_a_grain(grain, width):
     band = y[(n > 0.39 + 1e-9) & (n < 1.0 - 1e-9)]
     assert band.max() - band.min() == pytest.approx(width, abs=3e-4)  # samples 1e-4 apart
     assert n[np.argmin(np.abs(y - 0.2))] == pytest.approx(1 - 0.5 * 0.61, abs=1e-9)
-    assert ramp_widths(load_case_text(BED.format(model="paper").replace("0.0055", repr(grain)))) \
-        == [0.01]  # the paper's matching layer keeps B = dr
+    assert ramp_width(load_case_text(BED.format(model="paper").replace("0.0055", repr(grain)))) \
+        == 0.01  # the paper's matching layer keeps B = dr
     set_width = load_case_text(text.replace('[porous]', '[porous]\ninterface_width = 0.02'))
-    assert ramp_widths(set_width) == [0.02]
+    assert ramp_width(set_width) == 0.02
 
 
 def test_ramp_of_abutting_zones_leaves_no_water_between_them():
@@ -136,7 +136,7 @@ y = [0.2, 0.3]
 material = { porosity = 0.45, grain_diameter = 0.025 }
 """
     case = load_case_text(text)
-    assert ramp_widths(case) == [pytest.approx(0.025)] * 2
+    assert ramp_width(case) == pytest.approx(0.025)
     y = np.linspace(0.15, 0.26, 1101)
     field = PorousField(case, y.size)
     n = np.empty_like(y)
@@ -148,7 +148,7 @@ def test_ramp_ends_avoid_the_rows_beside_a_boundary():
     # a grain of exactly dr would put the band's ends on the rows at dr/2 from the
     # boundary (a tight neighbour's sliver of drag): taken as 0.9 dr, as RAMP_WIDTH is
     case = load_case_text(BED.format(model="volume_averaged").replace("0.0055", "0.01"))
-    assert ramp_widths(case) == [pytest.approx(0.009)]
+    assert ramp_width(case) == pytest.approx(0.009)
 
 
 @pytest.mark.parametrize("bad, key", [

@@ -42,7 +42,7 @@ def hold_wave(case, amplitude: float) -> list[str]:
     below TAIL a at the left wall at t = 0 and at the right wall at time.end (the KdV
     width and speed, k = sqrt(3 a / 4 d^3), c = sqrt(g (d + a)); a lengthened tank keeps
     the shipped one's height and depth)."""
-    d, g = case.wave_depth, 9.81
+    d, g = case.wave_depth, case.fluid.gravity
     reach = math.acosh(1.0 / math.sqrt(TAIL)) / math.sqrt(3.0 * amplitude / (4.0 * d ** 3))
     travel = math.sqrt(g * (d + amplitude)) * case.time.end
     x0 = max(case.wave.crest_x, reach)

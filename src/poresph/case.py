@@ -385,7 +385,7 @@ class Solid(_Outline):
 
 class Porous(_Section):
     model: PorousModel = Field(PorousModel.PAPER, description="paper ((17) + matching (22)-(24)) or volume_averaged")
-    interface_width: float | None = Field(None, gt=0, description="width B of the interface layer: the paper's matching layer (default dr) or the volume-averaged model's porosity ramp (default: the coarsest zone's grain diameter, at least 0.9 dr, and off the lattice rows beside a zone boundary, so that a lattice at rest there is not at the ramp's ends; numerics/porous_field.py ramp_widths) [m]")
+    interface_width: float | None = Field(None, gt=0, description="width B of the interface layer: the paper's matching layer (default dr) or the volume-averaged model's porosity ramp (default: the coarsest zone's grain diameter, at least 0.9 dr, and off the lattice rows beside a zone boundary, so that a lattice at rest there is not at the ramp's ends; numerics/porous_field.py ramp_width) [m]")
     advection: Advection = Field(
         Advection.DARCY,
         description="darcy (particles move with the Darcy velocity) or pore (volume_averaged only: with u/n, particle density n rho0 in the medium)")

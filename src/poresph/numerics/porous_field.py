@@ -101,8 +101,8 @@ def _apply_zone(dist, n, width, sharp, n_w, alpha_w, beta_w, taken, porosity, al
 RAMP_WIDTH = 0.9
 
 
-def ramp_widths(case: Case) -> list[float]:
-    """Width B of each zone's interface band, in the order of case.porous.zones.
+def ramp_width(case: Case) -> float:
+    """Width B of the interface band, one for all zones.
 
     ``porous.interface_width`` where the case sets it; otherwise the paper's matching
     layer B = dr, and for the volume-averaged ramp the coarsest zone's grain diameter d,
@@ -112,21 +112,21 @@ def ramp_widths(case: Case) -> list[float]:
     rock, d = 15.9 mm at dr = 5 mm: docs/numerics.md, "Porous interfaces"). One width for
     all zones: where two zones of different widths abut, their fractions would not add
     up to 1 beside the contact (a band of open water between an armour and its core).
-    As with RAMP_WIDTH, a width within 0.1 dr of an odd multiple m dr is taken as
-    (m - 0.1) dr, so that the band's ends do not fall on the lattice rows beside a zone
-    boundary (a tight medium's sliver of drag, above)."""
+    As RAMP_WIDTH keeps 1 - RAMP_WIDTH of a spacing off dr, a width that close to an odd
+    multiple m dr is taken as (m - 1 + RAMP_WIDTH) dr, so that the band's ends do not fall
+    on the lattice rows beside a zone boundary (a tight medium's sliver of drag, above)."""
     dr = case.domain.particle_spacing
-    n = len(case.porous.zones)
     if case.porous.interface_width:
-        return [case.porous.interface_width] * n
+        return case.porous.interface_width
     if case.porous.model is PorousModel.PAPER:
-        return [dr] * n
+        return dr
     grain = max((z.material.grain_diameter or 0.0 for z in case.porous.zones), default=0.0)
     width = max(RAMP_WIDTH * dr, grain)
-    m = 2.0 * math.floor(0.5 * (width / dr + 0.1)) + 1.0  # the odd multiple nearest above
-    if abs(width / dr - m) < 0.1 - 1e-9:  # (0.9 dr and 1.1 dr keep their 0.05 dr margin)
-        width = (m - 0.1) * dr
-    return [width] * n
+    margin = 1.0 - RAMP_WIDTH
+    m = 2.0 * math.floor(0.5 * (width / dr + margin)) + 1.0  # the odd multiple nearest B/dr
+    if abs(width / dr - m) < margin - 1e-9:  # (0.9 dr and 1.1 dr keep their margin)
+        width = (m - margin) * dr
+    return width
 
 
 class PorousField:
@@ -134,10 +134,7 @@ class PorousField:
         self.zones = zone_materials(case)
         self.model = case.porous.model
         self.advection = case.porous.advection
-        dr = case.domain.particle_spacing
-        default = dr if self.sharp else RAMP_WIDTH * dr
-        self.width = case.porous.interface_width or default  # the paper's matching layer
-        self.widths = ramp_widths(case)
+        self.width = ramp_width(case)
         self.alpha = np.zeros(n)
         self.beta = np.zeros(n)
         self._dist = np.zeros(n)
@@ -168,7 +165,7 @@ class PorousField:
         for k in self._order:
             z = self.zones[k]
             signed_distance(x, y, n, z.polygon, self._dist)
-            _apply_zone(self._dist, n, self.widths[k], self.sharp, z.porosity, z.alpha, z.beta,
+            _apply_zone(self._dist, n, self.width, self.sharp, z.porosity, z.alpha, z.beta,
                         self._taken, porosity, self.alpha, self.beta)
 
 
@@ -233,14 +230,13 @@ def wall_conductance(x, y, porosity, coef, n_fluid, n, pairs, h, kernel):
         coef[i] = max(ss / sw, IMPERMEABLE) if sw > 0.0 else 1.0
 
 
-def describe_zones(zones, model, widths, nu, g) -> list[str]:
-        lines = [f"porous model: {model.value}"]
-        for z, width in zip(zones, widths):
+def describe_zones(zones, model, width, nu, g) -> list[str]:
+        lines = [f"porous model: {model.value}, interface width B = {width:g} m"]
+        for z in zones:
             cf = "" if z.friction is None else f", c_f = {z.friction:.3g}"
             kh = porous.hydraulic_conductivity(z.permeability, nu, g)
             lines.append(f"zone {z.name!r}: n = {z.porosity:g}, k_p = {z.permeability:.3e} m2{cf}, "
-                         f"k_h = {kh:.3g} m/s, alpha = {z.alpha:.4g} 1/s, beta = {z.beta:.4g} 1/m, "
-                         f"interface width B = {width:g} m")
+                         f"k_h = {kh:.3g} m/s, alpha = {z.alpha:.4g} 1/s, beta = {z.beta:.4g} 1/m")
         return lines
 
 

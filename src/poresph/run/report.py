@@ -53,9 +53,9 @@ def summary(log, case: Case, P, out_dir: Path) -> None:
              " with particle frames" if case.output.frames else "",
              ", ".join(f"{x:g}" for x in case.gauges.x) or "none")
     if case.porous.zones:
-        from ..numerics.porous_field import describe_zones, ramp_widths, zone_materials
+        from ..numerics.porous_field import describe_zones, ramp_width, zone_materials
         nu = case.fluid.viscosity / case.fluid.density
-        for line in describe_zones(zone_materials(case), case.porous.model, ramp_widths(case), nu,
+        for line in describe_zones(zone_materials(case), case.porous.model, ramp_width(case), nu,
                                    case.fluid.gravity):
             log.info(line)
         from ..physics.closures import CLOSURES
