@@ -161,18 +161,80 @@ def energy_not_from_the_zone():
     return energy / start
 
 
+def _long_wave_zone_left(length, zone, beta, depth, amplitude, crest_x, end, g=9.81,
+                         dx=0.005):
+    """The same measure in the linear long-wave equations (eta_t + d u_x = 0,
+    u_t + g eta_x = -beta f(x) u, f and the update as numerics/integrate.damp_velocity's):
+    a right-going sech^2 hump of the solitary wave's amplitude and width (u = sqrt(g/d)
+    eta) in a closed tank, with the zone and in a tank twice as long without it; returns
+    (energy beyond 0.5 m with the zone - energy in 0.5 m .. zone start without it) / E0.
+    What it gives is the zone's own reflection: it stops the wave's mass, which piles up
+    in the zone and runs back as a long wave (a seiche); no dissipation but the zone's."""
+    k = math.sqrt(3.0 * amplitude / (4.0 * depth ** 3))
+
+    def run(tank, damped):
+        n = int(round(tank / dx))
+        x = (np.arange(n) + 0.5) * dx
+        xu = np.arange(n + 1) * dx
+        eta = amplitude / np.cosh(k * (x - crest_x)) ** 2
+        u = np.zeros(n + 1)
+        u[1:-1] = math.sqrt(g / depth) * amplitude / np.cosh(k * (xu[1:-1] - crest_x)) ** 2
+        q = np.clip((xu - zone[0]) / (zone[1] - zone[0]), 0.0, 1.0)
+        f = np.where(xu > zone[0], q * q, 0.0) if damped else np.zeros(n + 1)
+
+        def energy(lo, hi):
+            e = eta - eta.mean()
+            uc = 0.5 * (u[1:] + u[:-1])
+            part = (x > lo) & (x <= hi)
+            return 0.5 * dx * float(np.sum(g * e[part] ** 2 + depth * uc[part] ** 2))
+
+        e0 = energy(-math.inf, math.inf)
+        dt, t = 0.2 * dx / math.sqrt(g * depth), 0.0
+        while t < end - 1e-12:
+            h = min(dt, end - t)
+            eta -= h * depth * (u[1:] - u[:-1]) / dx
+            u[1:-1] -= h * g * (eta[1:] - eta[:-1]) / dx
+            u /= 1.0 + h * beta * f
+            t += h
+        return e0, energy
+
+    e0, with_zone = run(length, True)
+    e0_long, without = run(2.0 * length, False)
+    return with_zone(0.5, math.inf) / e0 - without(0.5, zone[0]) / e0_long
+
+
+def test_the_long_wave_zone_model_reflects_what_a_closed_zone_must():
+    """The reference below: without the zone it keeps the wave's energy (it has no other
+    loss), and the zone takes most of it (2026-12-22: 0.078 of E0 comes back with
+    beta = 20 1/s, mostly the mass it stops)."""
+    no_zone = _long_wave_zone_left(5.0, (2.5, 5.0), 0.0, 0.2, 0.04, 1.0, 3.6)
+    assert no_zone > 0.9
+    left = _long_wave_zone_left(5.0, (2.5, 5.0), 20.0, 0.2, 0.04, 1.0, 3.6)
+    assert 0.02 < left < 0.15
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("damped", [True, False])
 def test_a_damping_zone_absorbs_a_solitary_wave(damped, energy_not_from_the_zone):
     """A solitary wave runs into a damping zone 2.5 m long in front of the far wall: by
     the time its reflection would be back at the zone's start, what the zone holds or
     has sent back (the energy beyond 0.5 m less the same tank's energy there with no far
-    end) is below 5 % of the wave's energy; without the zone more than half of it is
-    (the check can fail)."""
+    end) is no more than the zone's own reflection in the linear long-wave equations
+    (_long_wave_zone_left, 0.078 of the wave's energy: a velocity-relaxation zone stops
+    the wave's mass, which runs back as a seiche), with 10 % margin; without the zone
+    more than half of it is (the check can fail). Until 2026-12-22 the bound was 5 %,
+    below what the zone itself sends back: it held while the core's velocity noise
+    drained the seiche (0.049; 0.062 with sph.numerical_viscosity, which takes the
+    noise out)."""
     start, energy = _energy_after([] if damped else ["damping=[]"], (0.5, math.inf))
     left = energy / start - energy_not_from_the_zone
     if damped:
-        assert left < 0.05, left
+        case = load_case_text(SOLITARY_INTO_BEACH, "beach.toml")
+        zone = case.damping[0]
+        model = _long_wave_zone_left(case.domain.length, zone.x, zone.strength,
+                                     case.domain.water_depth, case.wave.amplitude,
+                                     case.wave.crest_x, case.time.end)
+        assert left < 1.1 * model, (left, model)
     else:
         assert left > 0.5, left
 

@@ -184,3 +184,40 @@ def test_walls_stay_wet_when_the_water_beside_them_loosens():
         dry[rule] = int(P.surface[submerged].sum())
     assert dry["geometric"] == 0
     assert dry["fill"] > 0
+
+
+def _jittered_still_water(numerical_viscosity: float):
+    """Still water (the RIGID tank at dr = 0.01 m, 2 s) on a lattice whose fluid particles
+    are moved by up to 0.15 dr in x and y (fixed seed): the RMS speed at 0.4 s and 2 s,
+    the largest speed over the last 0.5 s over sqrt(g d)."""
+    case = load_case_text(RIGID.format(end=2.0).replace("particle_spacing = 0.02",
+                                                        "particle_spacing = 0.01")
+                          + f"[sph]\nnumerical_viscosity = {numerical_viscosity}\n")
+    P = build_particles(case)
+    nf, dr, L = P.n_fluid, case.domain.particle_spacing, case.domain.length
+    rng = np.random.default_rng(1)
+    P.x[:nf] = np.clip(P.x[:nf] + 0.15 * dr * rng.uniform(-1, 1, nf), 0.3 * dr, L - 0.3 * dr)
+    P.y[:nf] = np.clip(P.y[:nf] + 0.15 * dr * rng.uniform(-1, 1, nf), 0.3 * dr, None)
+    sim = Simulation(case, P)
+    rms, late_max = {}, 0.0
+    while sim.t < case.time.end - 1e-9:
+        sim.step()
+        speed = np.hypot(sim.P.u[:nf], sim.P.v[:nf])
+        if sim.t >= 0.4 and 0.4 not in rms:
+            rms[0.4] = np.sqrt(np.mean(speed ** 2))
+        if sim.t >= 1.5:
+            late_max = max(late_max, speed.max())
+    rms[2.0] = np.sqrt(np.mean(speed ** 2))
+    return rms, late_max / np.sqrt(case.fluid.gravity * case.domain.water_depth)
+
+
+@pytest.mark.slow
+def test_disordered_still_water_settles_instead_of_boiling():
+    """A disordered lattice's velocity noise (this jitter, or the wake a strong wave
+    leaves behind it) decays with the default numerics. Without the numerical viscosity
+    (sph.numerical_viscosity = 0) it grows near the free surface, where surface particles
+    clump (2026-12-22: RMS 4.0 -> 27 mm/s from 0.4 to 2 s, max 0.31 sqrt(g d) over the
+    last 0.5 s; with it 3.3 -> 1.35 mm/s and 0.011 sqrt(g d))."""
+    rms, late_max = _jittered_still_water(0.005)
+    assert rms[2.0] <= 0.5 * rms[0.4], rms
+    assert late_max <= 0.02, late_max  # 0.02 sqrt(g d) = 28 mm/s

@@ -220,7 +220,7 @@ class Simulation:
         umax = max(fluid.max_speed(self.P.u, self.P.v, self.P.n_fluid, self.advect),
                    self.wave_speed)
         dt = min(ts.max_dt, ts.courant * self.dr / umax)  # (21)
-        nu = self.case.fluid.viscosity / self.rho0
+        nu = (self.case.fluid.viscosity + self.numerical_viscosity) / self.rho0
         if nu > 0:
             dt = min(dt, 0.125 * self.h * self.h / nu)  # viscous bound
         if until is not None and until - self.t > 0.05 * dt:
@@ -268,6 +268,13 @@ class Simulation:
         self.dt = dt
         return dt
 
+    @property
+    def numerical_viscosity(self) -> float:
+        """mu_num = rho0 alpha h sqrt(g D) of the water's pairs (sph.numerical_viscosity;
+        from the checkpointed Courant speed, so a resumed run repeats the uninterrupted
+        one) [Pa s]."""
+        return self.rho0 * self.case.sph.numerical_viscosity * self.h * self.wave_speed
+
     def _porosity_fields(self) -> None:
         """Porosity, drag and the reference densities at the particles (docs/method.md 5)."""
         P, nf = self.P, self.P.n_fluid
@@ -291,7 +298,7 @@ class Simulation:
             self._porosity_fields()
         fluid.viscous_acceleration(P.x, P.y, P.u, P.v, P.mass, self.rho_ref,
                                    self.case.fluid.viscosity, nf, self.pairs, self.h,
-                                   self.kernel, self.ax, self.ay)
+                                   self.kernel, self.ax, self.ay, self.numerical_viscosity)
         integrate.predictor(P.x, P.y, P.u, P.v, self.ax, self.ay, dt, nf, self.us, self.vs,
                             self.xs, self.ys, self.solve_at)
         if self.porous is not None:
