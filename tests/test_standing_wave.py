@@ -138,7 +138,9 @@ def test_standing_wave_keeps_its_energy():
     """Over three periods the kinetic-energy peak stays within 10 % of the first, and does
     not grow above it by more than 5 % (A = 0.2 dr, C = 0.3; measured with the projected
     wall rows: 0.974 of the first peak after one period, 0.924 after three, period 0.9985
-    of theory). With the Neumann rows alone (sph.wall_pressure = "neumann", the
+    of theory; 0.966 and 0.903 with sph.numerical_viscosity, 2026-12-22, whose nu of
+    1.8e-4 m2/s at this dr = 0.02 m takes 2 nu k^2 t = 1.6 % of the energy in three
+    periods). With the Neumann rows alone (sph.wall_pressure = "neumann", the
     default until 2026-12-15) 6 % was lost every half period: the walls' rows had no
     divergence row at the wall, and the projection left a residual divergence there
     (docs/numerics.md, 'Standing waves at a wall'). Checked to fail with them."""
