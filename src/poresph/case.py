@@ -198,7 +198,7 @@ class SPH(_Section):
     neighbour_skin: float = Field(0.1, ge=0, le=1, description="Verlet skin as a fraction of the support 2h; 0 rebuilds every call [-]")
     numerical_viscosity: float = Field(
         0.005, ge=0, le=1,
-        description="alpha of the numerical viscosity of the water's particle pairs, nu_num = alpha h sqrt(g D) (D the deepest water at t = 0, as in the Courant rule; the walls keep the fluid's own no-slip viscosity): it damps the velocity noise of a disordered lattice, which without it grows near the free surface (still water on a lattice jittered by 0.15 dr reached 0.3 m/s in 2 s, docs/numerics.md); 0 = off [-]")
+        description="alpha of the numerical viscosity of the water's particle pairs, nu_num = alpha h sqrt(g D) (D the deepest water at t = 0, as in the Courant rule), on pairs of water particles outside every porous medium (the walls and the media's water keep the fluid's own viscosity): it damps the velocity noise of a disordered lattice, which without it grows near the free surface (still water on a lattice jittered by 0.15 dr reached 0.3 m/s in 2 s, docs/numerics.md); 0 = off [-]")
 
     @property
     def surface_threshold(self) -> float:

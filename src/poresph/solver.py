@@ -298,7 +298,8 @@ class Simulation:
             self._porosity_fields()
         fluid.viscous_acceleration(P.x, P.y, P.u, P.v, P.mass, self.rho_ref,
                                    self.case.fluid.viscosity, nf, self.pairs, self.h,
-                                   self.kernel, self.ax, self.ay, self.numerical_viscosity)
+                                   self.kernel, self.ax, self.ay, self.numerical_viscosity,
+                                   P.porosity)
         integrate.predictor(P.x, P.y, P.u, P.v, self.ax, self.ay, dt, nf, self.us, self.vs,
                             self.xs, self.ys, self.solve_at)
         if self.porous is not None:

@@ -48,15 +48,16 @@ def density_summation(x, y, mass, n_rows, n_fluid, pairs, h, kernel, rho, rho_fi
 
 @njit(cache=True, parallel=True)
 def viscous_acceleration(x, y, u, v, mass, rho, mu, n_fluid, pairs, h, kernel, ax, ay,
-                         mu_num=0.0):
+                         mu_num, porosity):
     """docs/method.md (9), Morris et al. 1997 / Lo & Shao 2002 laminar viscosity.
 
     (nu lap u)_i = sum_j 4 m_j (mu_i + mu_j) (r_ij . grad_i W_ij)
                    / ((rho_i + rho_j)^2 (|r_ij|^2 + eta^2)) u_ij,
     with one dynamic viscosity mu for all particles (walls at rest give no-slip), plus
     ``mu_num`` (the numerical viscosity, sph.numerical_viscosity) on the pairs of two
-    fluid particles only, so that it adds no wall friction. Written into (ax, ay) for
-    the fluid rows.
+    fluid particles in open water only (``porosity`` 1 at both): it adds no friction at
+    a wall, nor at a porous bed's top, where the pore water is held by its drag (which
+    also damps its noise). Written into (ax, ay) for the fluid rows.
     """
     ptr, idx = pairs
     eta2 = (ETA_FACTOR * h) ** 2
@@ -70,7 +71,8 @@ def viscous_acceleration(x, y, u, v, mass, rho, mu, n_fluid, pairs, h, kernel, a
             r2 = dx * dx + dy * dy
             f = kernel_gradient_factor(math.sqrt(r2), h, kernel)
             rs = rho[i] + rho[j]
-            m = mu + mu_num if j < n_fluid else mu
+            m = mu + mu_num if (j < n_fluid and porosity[i] >= 1.0
+                                and porosity[j] >= 1.0) else mu
             c = 8.0 * mass[j] * m * r2 * f / (rs * rs * (r2 + eta2))
             sx += c * (u[i] - u[j])
             sy += c * (v[i] - v[j])
