@@ -233,7 +233,7 @@ def test_a_damping_zone_absorbs_a_solitary_wave(damped, energy_not_from_the_zone
         zone = case.damping[0]
         model = _long_wave_zone_left(case.domain.length, zone.x, zone.strength,
                                      case.domain.water_depth, case.wave.amplitude,
-                                     case.wave.crest_x, case.time.end)
+                                     case.wave.crest_x, case.time.end, case.fluid.gravity)
         assert left < 1.1 * model, (left, model)
     else:
         assert left > 0.5, left

@@ -64,6 +64,7 @@ def viscous_acceleration(x, y, u, v, mass, rho, mu, n_fluid, pairs, h, kernel, a
     for i in prange(n_fluid):
         sx = 0.0
         sy = 0.0
+        open_i = porosity[i] >= 1.0
         for k in range(ptr[i], ptr[i + 1]):
             j = idx[k]
             dx = x[i] - x[j]
@@ -71,8 +72,7 @@ def viscous_acceleration(x, y, u, v, mass, rho, mu, n_fluid, pairs, h, kernel, a
             r2 = dx * dx + dy * dy
             f = kernel_gradient_factor(math.sqrt(r2), h, kernel)
             rs = rho[i] + rho[j]
-            m = mu + mu_num if (j < n_fluid and porosity[i] >= 1.0
-                                and porosity[j] >= 1.0) else mu
+            m = mu + mu_num if (open_i and j < n_fluid and porosity[j] >= 1.0) else mu
             c = 8.0 * mass[j] * m * r2 * f / (rs * rs * (r2 + eta2))
             sx += c * (u[i] - u[j])
             sy += c * (v[i] - v[j])
