@@ -170,8 +170,12 @@ def test_zone_outside_the_tank_is_refused():
 
 
 def test_pore_advection_lattice_has_the_reference_density():
-    # porous.advection = "pore": the medium holds its water on a lattice dr/sqrt(n), whose
-    # summation density is the reference density rho_ref(n) of the PPE (about n rho0)
+    # porous.advection = "pore": the medium holds its water on a lattice of about
+    # dr/sqrt(n), whose summation density is the reference density rho_ref(n) of the PPE
+    # (about n rho0) to within the lattice's stretch: it tiles the bed (0.6 m x 0.2 m, 37
+    # columns x 12 rows where 37.47 x 12.49 spacings of 0.016 m fit), so its cells are 5 %
+    # larger than the table's, with masses to match, and its sum is 1.7 % above the
+    # table's (h / spacing = 0.81: the sum is not yet proportional to 1 / area)
     from poresph.numerics.neighbours import cell_list_neighbours
     from poresph.numerics.porous_field import ReferenceTable
     from poresph.physics.fluid import density_summation
@@ -188,12 +192,59 @@ def test_pore_advection_lattice_has_the_reference_density():
     x, y = P.x[:P.n_fluid], P.y[:P.n_fluid]
     deep_bed = (x > 0.3) & (x < 0.7) & (y > 0.05) & (y < 0.15)
     table = ReferenceTable(0.01, h, case.sph.kernel.code, float(P.mass[0]), 1000.0, 0.39)
-    assert np.median(rho[:P.n_fluid][deep_bed]) == pytest.approx(table.density(0.39), rel=0.01)
+    assert np.median(rho[:P.n_fluid][deep_bed]) == pytest.approx(table.density(0.39), rel=0.02)
     assert table.density(0.39) == pytest.approx(390.0, rel=0.1)
     water = (y > 0.22) & (y < 0.27) & (x > 0.1) & (x < 0.9)
     assert np.median(rho[:P.n_fluid][water]) == pytest.approx(1000.0, rel=0.01)
     with pytest.raises(CaseError, match="advection"):
         load_case_text(BED.format(model="paper"), overrides=['porous.advection="pore"'])
+
+
+# an emerged breakwater: the still-water level crosses the medium
+BREAKWATER = """
+name = "breakwater"
+[domain]
+length = 2.0
+height = 0.4
+particle_spacing = 0.02
+water_depth = 0.2
+[time]
+end = 0.1
+[porous]
+model = "volume_averaged"
+advection = "pore"
+[[porous.zones]]
+name = "breakwater"
+x = [0.9, 1.1]
+y = [0.0, 0.3]
+material = { closure = "huang_van_gent", porosity = 0.45, grain_diameter = 0.015 }
+"""
+
+
+def test_pore_lattice_tiles_the_media_water_to_the_still_level():
+    """With pore advection a medium of porosity n holds n times its wet volume of water,
+    on columns and rows that tile it: the top row's cells end at the still-water level,
+    the outer columns' at the zone's faces (an emerged breakwater, 0.2 m wide, whose
+    width and depth are no multiple of dr / sqrt(n)). Rows cut at the level held 9 %
+    more water there (49 particles of full mass for 45)."""
+    from poresph.physics.kernels import lattice_kernel_sum
+    from poresph.setup.tank import build_particles
+
+    case = load_case_text(BREAKWATER)
+    P = build_particles(case)
+    dr, nf = 0.02, P.n_fluid
+    cell = 1000.0 / lattice_kernel_sum(dr, case.smoothing_length, case.sph.kernel.code)
+    x, y, m = P.x[:nf], P.y[:nf], P.mass[:nf]
+    inside = (x > 0.9) & (x < 1.1)
+    assert m[inside].sum() / cell == pytest.approx(0.45 * 0.2 * 0.2 / dr**2, rel=1e-9)
+    assert m[~inside].sum() / cell == pytest.approx((2.0 - 0.2) * 0.2 / dr**2, rel=1e-9)
+    cols = np.unique(np.round(x[inside], 9))
+    sx = np.diff(cols)
+    assert np.allclose(sx, sx[0]) and cols[0] - 0.5 * sx[0] == pytest.approx(0.9)
+    assert cols[-1] + 0.5 * sx[0] == pytest.approx(1.1)
+    rows = np.unique(np.round(y[inside], 9))
+    assert rows[-1] + 0.5 * (rows[-1] - rows[-2]) == pytest.approx(0.2)
+    assert rows[0] == pytest.approx(0.5 * (rows[1] - rows[0]))
 
 
 def test_closure_table_drives_the_schema_and_the_drag():

@@ -108,6 +108,43 @@ def test_still_porous_tank_stays_still_for_two_seconds(model):
     assert_still(f)
 
 
+# an emerged porous breakwater of pore-velocity advection (cases/breakwater_porous.toml's
+# structure in a 2 m tank): the still-water level crosses the medium, whose lattice is
+# dr / sqrt(n)
+BREAKWATER = """
+name = "still_breakwater"
+[domain]
+length = 2.0
+height = 0.4
+particle_spacing = 0.02
+water_depth = 0.2
+[time]
+end = {end}
+[porous]
+model = "volume_averaged"
+advection = "pore"
+[[porous.zones]]
+name = "breakwater"
+x = [0.9, 1.1]
+y = [0.0, 0.3]
+material = {{ closure = "huang_van_gent", porosity = 0.45, grain_diameter = 0.015 }}
+"""
+
+
+@pytest.mark.slow
+def test_still_water_through_an_emerged_pore_advected_breakwater_stays_still():
+    """The medium's lattice tiles its water to the still-water level (setup/tank.py
+    _pore_lattices). Measured at 2 s: max 0.0012, RMS 0.00034 sqrt(g d), 0.054 dr,
+    pressure within 0.37 %, surface range 0.055 dr (the colour function over the
+    medium's sparser lattice: above the 0.05 dr of the open tanks, so not asserted
+    there); with the rows cut at the level (half a spacing more water in the medium,
+    8.7 mm higher) max 0.009 (0.038 at 0.25 s), RMS 0.0035, 1.0 dr, surface 0.30 dr."""
+    f = still_figures(*run_still(BREAKWATER.format(end=2.0)))
+    assert_still(f, pressure=False)
+    assert f["pressure_error"] <= 0.01, f
+    assert f["surface_range"] <= 0.1, f
+
+
 # --- every option branch ----------------------------------------------------------------
 
 HOLDS = [("sph", "wall_pressure", '"mirror"'), ("sph", "wall_pressure", '"neumann"'),

@@ -89,30 +89,57 @@ def _in_water(case: Case, x, y):
 
 def _pore_lattices(case: Case, x, y, scale):
     """With pore-velocity advection a zone of porosity n holds its water on a lattice of
-    spacing dr / sqrt(n) (the same mass per particle, n times the particles per area)."""
+    spacing about dr / sqrt(n) (n times the particles per area of water's). The lattice
+    tiles the zone's water exactly: round(width / s) columns over the zone's x range,
+    each with round(depth / s) rows over the water in it (the zone's bottom to the
+    still-water level, or to the top of a water block), masses scaled to n times their
+    cells, so that the water the medium holds is n times its wet volume and its surface
+    starts at the level outside (a lattice of rows cut at the level held up to half a
+    spacing more, e.g. 4 % more water, 8.7 mm higher, in a 0.2 m deep breakwater of
+    n = 0.45 at dr = 0.02 m, and the still water around it flowed)."""
     from ..geometry.zones import signed_distance
     from ..numerics.porous_field import pore_lattice_spacing
     dr = case.domain.particle_spacing
     keep = np.ones(x.size, bool)
     dist = np.empty(x.size)
-    xs, ys = [], []
+    xs, ys, scales = [], [], []
     for zone in case.porous.zones:
         poly = zone.polygon()
+        n = zone.material.porosity
         signed_distance(x, y, x.size, poly, dist)
         keep &= dist < 0.0
-        s = pore_lattice_spacing(dr, zone.material.porosity)
+        s = pore_lattice_spacing(dr, n)
         x0, x1 = max(poly[:, 0].min(), 0.0), min(poly[:, 0].max(), case.domain.length)
         y0, y1 = max(poly[:, 1].min(), 0.0), poly[:, 1].max()
-        gx, gy = np.meshgrid(np.arange(x0 + 0.5 * s, x1, s), np.arange(y0 + 0.5 * s, y1, s),
-                             indexing="ij")
-        gx, gy = gx.ravel(), gy.ravel()
-        d2 = np.empty(gx.size)
-        signed_distance(gx, gy, gx.size, poly, d2)
-        ok = (d2 >= 0.0) & _in_water(case, gx, gy) & clear_of_solids(case, gx, gy, 0.5 * s)
-        xs.append(gx[ok])
-        ys.append(gy[ok])
+        nx = max(int(round((x1 - x0) / s)), 1)
+        sx = (x1 - x0) / nx
+        xc = x0 + (np.arange(nx) + 0.5) * sx
+        top = np.minimum(_wet_top(case, xc, y0), y1)
+        for xi, t in zip(xc, top):
+            ny = int(round((t - y0) / s))
+            if ny < 1:
+                continue
+            sy = (t - y0) / ny
+            gy = y0 + (np.arange(ny) + 0.5) * sy
+            gx = np.full(ny, xi)
+            d2 = np.empty(ny)
+            signed_distance(gx, gy, ny, poly, d2)
+            ok = (d2 >= 0.0) & clear_of_solids(case, gx, gy, 0.5 * s)
+            xs.append(gx[ok])
+            ys.append(gy[ok])
+            scales.append(np.full(int(ok.sum()), n * sx * sy / (dr * dr)))
     return (np.concatenate([x[keep]] + xs), np.concatenate([y[keep]] + ys),
-            np.concatenate([scale[keep]] + [np.ones(a.size) for a in xs]))
+            np.concatenate([scale[keep]] + scales))
+
+
+def _wet_top(case: Case, x, base):
+    """Top of the water standing on ``base`` at each x: the still-water level, raised to
+    the top of a water block that covers x and reaches down to it."""
+    top = water_level(case, x)
+    for block in sorted(case.water_blocks, key=lambda b: b.y[0]):
+        over = (x > block.x[0]) & (x < block.x[1]) & (block.y[0] <= np.maximum(top, base))
+        top = np.where(over, np.maximum(top, block.y[1]), top)
+    return top
 
 
 def boundary_lattice(case: Case):
