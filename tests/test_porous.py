@@ -247,6 +247,29 @@ def test_pore_lattice_tiles_the_media_water_to_the_still_level():
     assert rows[0] == pytest.approx(0.5 * (rows[1] - rows[0]))
 
 
+def test_darcy_advection_through_an_emerged_medium_is_warned_about():
+    """A wave or a dam break can move a free surface through a conducting zone that
+    reaches above the still water; Darcy advection would move it n times too slowly
+    (K_t 0.14 for 0.21 in the breakwater case): the case's warnings say so and name the
+    fix; pore advection, a tight medium or a submerged bed get no such warning."""
+    def storage(overrides):
+        return [w for w in load_case_text(BREAKWATER, overrides=overrides).warnings()
+                if "Darcy velocity" in w]
+
+    paddle = ["paddle.type=\"piston\"", "paddle.x=0.15", "paddle.height=0.02",
+              "paddle.period=1.6"]
+    (warning,) = storage(paddle + ['porous.advection="darcy"'])
+    assert "porous.zones.0" in warning and 'porous.advection = "pore"' in warning
+    assert storage(paddle) == []  # pore advection
+    assert storage(['porous.advection="darcy"']) == []  # nothing moves the surface
+    tight = ['porous.zones.0.material={closure="direct", porosity=0.45, '
+             'permeability=1e-12, friction=0.0}']
+    assert storage(paddle + ['porous.advection="darcy"'] + tight) == []
+    assert storage(paddle + ['porous.advection="darcy"', "porous.zones.0.y=[0.0, 0.1]"]) == []
+    (paper,) = storage(paddle + ['porous.advection="darcy"', 'porous.model="paper"'])
+    assert 'porous.model = "volume_averaged"' in paper
+
+
 def test_closure_table_drives_the_schema_and_the_drag():
     """Each closure of physics/closures.py is a schema value, its required keys are
     Material keys and are enforced, and its function gives the drag that the zone uses."""

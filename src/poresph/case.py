@@ -826,13 +826,7 @@ class Case(_Section):
         if self.ppe.surface_condition is SurfaceCondition.GHOST:
             out.append('ppe.surface_condition: "ghost" is deprecated (December 2026) and now '
                        'runs as "offset"; write "offset" (or "dirichlet", the paper\'s)')
-        if self.porous.advection is Advection.PORE:
-            for k, zone in enumerate(self.porous.zones):
-                if zone.polygon()[:, 1].min() < self.domain.water_depth - 10 * self.domain.particle_spacing:
-                    out.append(f"porous.zones.{k}: starts saturated under {self.domain.water_depth:g} m "
-                               "of still water; porous.advection = \"pore\" has gone unstable in "
-                               "that set-up (docs/numerics.md); \"darcy\" is the safe choice")
-                    break
+        out += self._darcy_storage_warnings()
         if self.wave.kind is WaveKind.SOLITARY:
             ratio = self.wave.amplitude / self.wave_depth
             if ratio > 0.5:
@@ -840,6 +834,33 @@ class Case(_Section):
                            "Boussinesq solution (25); expect a transient tail")
         out += self._paddle_warnings()
         return out
+
+    def _darcy_storage_warnings(self) -> list[str]:
+        """Darcy advection moves a free surface inside a medium at the Darcy velocity, n
+        times slower than the water's (the medium stores its water as if it had no
+        skeleton): a warning where a wave or a dam break can move a surface through a
+        zone that reaches above the still-water level and conducts (k g / nu at least
+        1e-3 m/s: a gradient of 1 moves a tighter medium's surface under 1 mm/s)."""
+        moving = (self.paddle is not None or self.wave.kind is WaveKind.SOLITARY
+                  or bool(self.water_blocks))
+        if self.porous.advection is not Advection.DARCY or not moving:
+            return []
+        d, g = self.domain.water_depth, self.fluid.gravity
+        nu = self.fluid.viscosity / self.fluid.density
+        consistent = self.porous.model is PorousModel.VOLUME_AVERAGED
+        for k, zone in enumerate(self.porous.zones):
+            m = zone.material
+            perm = CLOSURES[m.closure.value].coefficients(m, nu, consistent).permeability
+            if zone.polygon()[:, 1].max() > d + 0.5 * self.domain.particle_spacing \
+                    and perm * g / nu >= 1e-3:
+                fix = ('porous.advection = "pore"'
+                       if self.porous.model is PorousModel.VOLUME_AVERAGED
+                       else 'porous.model = "volume_averaged" with porous.advection = "pore"')
+                return [f"porous.zones.{k}: reaches above the still-water level ({d:g} m), so "
+                        "a free surface can move through it; with Darcy advection it moves at "
+                        "the Darcy velocity, n times too slowly, as if the medium held no "
+                        f"water (docs/validation.md section 7); set {fix}"]
+        return []
 
     def _paddle_warnings(self) -> list[str]:
         """A regular wave outside the range of the wavemaker theory that sets its stroke:
