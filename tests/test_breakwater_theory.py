@@ -1,7 +1,8 @@
 """Madsen's (1974) long-wave theory of a rectangular porous breakwater
 (poresph.physics.breakwater) in its limits, against its energy balance, and against an
 independent finite-difference solution of the same internal long-wave equations with
-the same face matching and its own Lorentz iteration.
+the same face matching and its own Lorentz iteration; and its submerged extension (two
+layers over the structure) against a finite-difference solution of its own equations.
 
 No published (K_t, K_r) pair for a given drag law was found to compare with (Madsen's
 paper gives curves for his own friction closure); the finite-difference solution stands
@@ -167,9 +168,73 @@ def test_pore_drag_keeps_the_solvers_steady_seepage():
     assert s == pytest.approx(1 / n) and a_p * u + b_p * u * u == pytest.approx(g * i, rel=1e-12)
 
 
+def finite_difference_submerged(height, period, depth, width, porosity, inertia, friction, q,
+                                n=20000):
+    """R and T of a submerged structure (crest q d) from a second-order finite-difference
+    solve written from the two layers, not from K or eps: the open layer above the crest
+    i omega U = -g eta', the porous one i omega (s - i f) u = -g eta', continuity
+    i omega eta + Q' = 0 with Q = (1 - q) d U + q d n u; at the faces the outside long
+    waves, d sqrt(g/d) (2 a_I - eta) = Q at x = 0 and d sqrt(g/d) eta = Q at x = b."""
+    omega = 2 * np.pi / period
+    a_i = height / 2
+    x = np.linspace(0.0, width, n + 1)
+    h = x[1] - x[0]
+    k_q = -G * depth * ((1 - q) / (1j * omega)
+                        + q * porosity / (1j * omega * (inertia - 1j * friction)))  # Q = k_q eta'
+    lam = -1j * omega / k_q  # eta'' = lam eta
+    main = np.full(n + 1, -2.0 / h**2 - lam, complex)
+    off = np.full(n, 1.0 / h**2, complex)
+    a = sp.lil_matrix(sp.diags([off, main, off], [-1, 0, 1], format="lil"))
+    rhs = np.zeros(n + 1, complex)
+    c = depth * np.sqrt(G / depth)
+    a[0, :3] = [c - 3 * k_q / (2 * h), 4 * k_q / (2 * h), -k_q / (2 * h)]
+    rhs[0] = 2 * c * a_i
+    a[n, n - 2:] = [-k_q / (2 * h), 4 * k_q / (2 * h), c - 3 * k_q / (2 * h)]
+    eta = spsolve(a.tocsr(), rhs)
+    u = -G * np.gradient(eta, h, edge_order=2) / (1j * omega * (inertia - 1j * friction))
+    return x, u, eta[0] / a_i - 1.0, eta[-1] / a_i
+
+
+@pytest.mark.parametrize("q", [0.4, 0.75])
+@pytest.mark.parametrize("inertia", [1.0, 1.4])
+def test_submerged_closed_form_matches_finite_differences(q, inertia):
+    out = bw.madsen_breakwater(**CASE, inertia=inertia, height_ratio=q)
+    _, u, r, t = finite_difference_submerged(CASE["height"], CASE["period"], D, CASE["width"],
+                                             CASE["porosity"], inertia, out.friction, q)
+    assert out.R == pytest.approx(r, abs=1e-7)
+    assert out.T == pytest.approx(t, abs=1e-7)
+    x = np.linspace(0.0, CASE["width"], u.size)
+    closed = bw.internal_velocity(x, CASE["height"] / 2, out.wavenumber, D, CASE["width"],
+                                  CASE["porosity"], inertia, out.friction,
+                                  height_ratio=q)
+    assert np.max(np.abs(closed - u)) < 1e-6 * np.max(np.abs(u))
+
+
+def test_submerged_structure_limits():
+    """q -> 0 is no structure; no drag is lossless; a lower crest passes more and
+    reflects less; q = 1 is Madsen's emerged structure but for the storage (its surface
+    is in the rock), so a crest just below the surface (q -> 1, surface over the crest)
+    differs from it."""
+    none = bw.madsen_breakwater(**CASE, height_ratio=1e-9)
+    assert none.transmission == pytest.approx(1.0, abs=1e-8)
+    assert none.reflection == pytest.approx(0.0, abs=1e-8)
+    for q, s in [(0.5, 1.0), (0.8, 1.6)]:
+        lossless = bw.madsen_breakwater(**{**CASE, "alpha": 0.0, "beta": 0.0}, inertia=s,
+                                        height_ratio=q)
+        assert lossless.reflection > 1e-3
+        assert lossless.transmission**2 + lossless.reflection**2 == pytest.approx(1.0, abs=1e-13)
+    crests = [0.2, 0.4, 0.6, 0.8, 0.95]
+    runs = [bw.madsen_breakwater(**CASE, height_ratio=q) for q in crests]
+    assert np.all(np.diff([r.transmission for r in runs]) < 0)
+    assert np.all(np.diff([r.reflection for r in runs]) > 0)
+    assert all(0.0 < r.dissipation < 1.0 for r in runs)
+    emerged = bw.madsen_breakwater(**CASE)
+    assert runs[-1].transmission > emerged.transmission
+
+
 def test_the_breakwater_case_is_compared_with_madsen():
     """The shipped emerged breakwater gets Madsen's K_t, K_r from its own material; a
-    submerged one (the theory's set-up fails) gets none."""
+    submerged one the two-layer extension's, which passes more; a raised one none."""
     from poresph.case import load_case
     from poresph.validate import breakwater_theory
     from pathlib import Path
@@ -179,4 +244,9 @@ def test_the_breakwater_case_is_compared_with_madsen():
     assert theory["K_t"] ** 2 + theory["K_r"] ** 2 + theory["K_d"] == pytest.approx(1.0)
     low = load_case(Path(__file__).parents[1] / "cases" / "breakwater_porous.toml",
                     ["porous.zones.0.y=[0.0, 0.15]"])
-    assert breakwater_theory(low, 0.03) is None
+    submerged = breakwater_theory(low, 0.03)
+    assert submerged["height_ratio"] == pytest.approx(0.75) and theory["height_ratio"] == 1.0
+    assert theory["K_t"] < submerged["K_t"] < 1.0 and 0.0 < submerged["K_r"] < theory["K_r"]
+    raised = load_case(Path(__file__).parents[1] / "cases" / "breakwater_porous.toml",
+                       ["porous.zones.0.y=[0.05, 0.3]"])
+    assert breakwater_theory(raised, 0.03) is None

@@ -899,8 +899,10 @@ def flume_metrics(case, out_dir) -> dict:
 
 def breakwater_theory(case, height) -> dict | None:
     """Madsen's (1974) K_t, K_r for the case's structure (physics/breakwater.py), when it
-    is one porous rectangle on the floor through the still water (an emerged
-    breakwater: the theory's set-up), for a wave of ``height`` [m]; else None."""
+    is one porous rectangle on the floor: through the still water (an emerged
+    breakwater, Madsen's set-up) or below it (submerged, the two-layer extension, with
+    its crest height over the depth as ``height_ratio``), for a wave of ``height`` [m];
+    else None."""
     from .case import PorousModel
     from .numerics.porous_field import zone_materials
     from .physics.breakwater import madsen_breakwater, pore_drag
@@ -908,15 +910,16 @@ def breakwater_theory(case, height) -> dict | None:
     if len(case.porous.zones) != 1:
         return None
     zone = case.porous.zones[0]
-    if zone.x is None or zone.y[0] > 1e-9 or zone.y[1] < d:
+    if zone.x is None or zone.y[0] > 1e-9:
         return None
+    ratio = min(zone.y[1] / d, 1.0)
     m = zone_materials(case)[0]
     va = case.porous.model is PorousModel.VOLUME_AVERAGED
     alpha, beta, inertia = pore_drag(m.alpha, m.beta, m.porosity, va)
     r = madsen_breakwater(height, case.paddle.period, d, zone.x[1] - zone.x[0], m.porosity,
-                          alpha, beta, inertia, case.fluid.gravity)
+                          alpha, beta, inertia, case.fluid.gravity, height_ratio=ratio)
     return {"K_t": r.transmission, "K_r": r.reflection, "K_d": r.dissipation,
-            "friction": r.friction, "kd": r.wavenumber * d}
+            "friction": r.friction, "kd": r.wavenumber * d, "height_ratio": ratio}
 
 
 EMPTY_FLUME_DIR = "reference_empty_flume"
@@ -1004,7 +1007,9 @@ def _flume_lines(case, values: dict) -> list[str]:
                      f"K_t = {fmt(f['transmission_coefficient_vs_empty'])}")
     m = f.get("madsen1974")
     if m is not None:
-        lines.append(f"  Madsen (1974), long waves (kd = {fmt(m['kd'])}): K_t = {fmt(m['K_t'])}, "
+        which = ("Madsen (1974)" if m.get("height_ratio", 1.0) >= 1.0 else
+                 f"Madsen (1974) for a submerged crest, h_s/d = {fmt(m['height_ratio'])}")
+        lines.append(f"  {which}, long waves (kd = {fmt(m['kd'])}): K_t = {fmt(m['K_t'])}, "
                      f"K_r = {fmt(m['K_r'])} (friction factor f = {fmt(m['friction'])})")
     return lines
 
