@@ -94,9 +94,10 @@ def _pore_lattices(case: Case, x, y, scale):
     each with round(depth / s) rows over the water in it (the zone's bottom to the
     still-water level, or to the top of a water block), masses scaled to n times their
     cells, so that the water the medium holds is n times its wet volume and its surface
-    starts at the level outside (a lattice of rows cut at the level held up to half a
-    spacing more, e.g. 4 % more water, 8.7 mm higher, in a 0.2 m deep breakwater of
-    n = 0.45 at dr = 0.02 m, and the still water around it flowed)."""
+    starts at the level outside (a lattice cut at the level and at the far face held up
+    to half a spacing more each way: 49 full-mass particles where 45 fit, 9 % more water
+    with its surface 8.7 mm higher, in a 0.2 m wide and deep breakwater of n = 0.45 at
+    dr = 0.02 m, and the still water around it flowed)."""
     from ..geometry.zones import signed_distance
     from ..numerics.porous_field import pore_lattice_spacing
     dr = case.domain.particle_spacing
