@@ -10,6 +10,7 @@ from poresph.case import CaseError, load_case_text
 from poresph.geometry.zones import polygon_area, rectangle, signed_distance
 from poresph.numerics.porous_field import PorousField, drag_update, ramp_width, zone_materials
 from poresph.physics import porous
+from tiny_cases import BREAKWATER
 
 
 def test_paper_permeability_and_friction():
@@ -200,25 +201,7 @@ def test_pore_advection_lattice_has_the_reference_density():
         load_case_text(BED.format(model="paper"), overrides=['porous.advection="pore"'])
 
 
-# an emerged breakwater: the still-water level crosses the medium
-BREAKWATER = """
-name = "breakwater"
-[domain]
-length = 2.0
-height = 0.4
-particle_spacing = 0.02
-water_depth = 0.2
-[time]
-end = 0.1
-[porous]
-model = "volume_averaged"
-advection = "pore"
-[[porous.zones]]
-name = "breakwater"
-x = [0.9, 1.1]
-y = [0.0, 0.3]
-material = { closure = "huang_van_gent", porosity = 0.45, grain_diameter = 0.015 }
-"""
+EMERGED = BREAKWATER.format(end=0.1)  # an emerged breakwater, pore advection
 
 
 def test_pore_lattice_tiles_the_media_water_to_the_still_level():
@@ -230,7 +213,7 @@ def test_pore_lattice_tiles_the_media_water_to_the_still_level():
     from poresph.physics.kernels import lattice_kernel_sum
     from poresph.setup.tank import build_particles
 
-    case = load_case_text(BREAKWATER)
+    case = load_case_text(EMERGED)
     P = build_particles(case)
     dr, nf = 0.02, P.n_fluid
     cell = 1000.0 / lattice_kernel_sum(dr, case.smoothing_length, case.sph.kernel.code)
@@ -253,7 +236,7 @@ def test_darcy_advection_through_an_emerged_medium_is_warned_about():
     (K_t 0.14 for 0.21 in the breakwater case): the case's warnings say so and name the
     fix; pore advection, a tight medium or a submerged bed get no such warning."""
     def storage(overrides):
-        return [w for w in load_case_text(BREAKWATER, overrides=overrides).warnings()
+        return [w for w in load_case_text(EMERGED, overrides=overrides).warnings()
                 if "Darcy velocity" in w]
 
     paddle = ["paddle.type=\"piston\"", "paddle.x=0.15", "paddle.height=0.02",

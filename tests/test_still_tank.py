@@ -17,6 +17,7 @@ from poresph.case import Case, CaseError, load_case_text
 from poresph.output.probes import SurfaceProbe
 from poresph.setup.tank import build_particles
 from poresph.solver import Simulation
+from tiny_cases import BREAKWATER
 
 RIGID = """
 name = "still"
@@ -106,29 +107,6 @@ def test_still_rigid_tank_stays_still_for_two_seconds(rigid):
 def test_still_porous_tank_stays_still_for_two_seconds(model):
     f = still_figures(*run_still(POROUS.format(end=2.0, model=model)))
     assert_still(f)
-
-
-# an emerged porous breakwater of pore-velocity advection (cases/breakwater_porous.toml's
-# structure in a 2 m tank): the still-water level crosses the medium, whose lattice is
-# dr / sqrt(n)
-BREAKWATER = """
-name = "still_breakwater"
-[domain]
-length = 2.0
-height = 0.4
-particle_spacing = 0.02
-water_depth = 0.2
-[time]
-end = {end}
-[porous]
-model = "volume_averaged"
-advection = "pore"
-[[porous.zones]]
-name = "breakwater"
-x = [0.9, 1.1]
-y = [0.0, 0.3]
-material = {{ closure = "huang_van_gent", porosity = 0.45, grain_diameter = 0.015 }}
-"""
 
 
 @pytest.mark.slow

@@ -1,7 +1,8 @@
 """The tiny cases the tests run, one text each (tests/conftest.py makes fixtures of them).
 
 All are the same tank: 0.3 x 0.2 m, 0.1 m of water, dr = 0.02 m (228 particles: fluid
-105, wall 37, dummy 86), with or without a solitary wave a = 0.02 m.
+105, wall 37, dummy 86), with or without a solitary wave a = 0.02 m; but for PADDLE (a
+1 m flume) and BREAKWATER (below).
 """
 
 _TANK = """\
@@ -90,4 +91,27 @@ x = [0.6, 1.0]
 interval = 0.01
 plots = false
 checkpoint_interval = 0.02
+"""
+
+
+# an emerged porous breakwater of pore-velocity advection (cases/breakwater_porous.toml's
+# structure in a 2 m tank of still water, dr = 0.02 m): the still-water level crosses
+# the medium, whose lattice is about dr / sqrt(n); format with end (the run's time.end)
+BREAKWATER = """\
+name = "breakwater"
+[domain]
+length = 2.0
+height = 0.4
+particle_spacing = 0.02
+water_depth = 0.2
+[time]
+end = {end}
+[porous]
+model = "volume_averaged"
+advection = "pore"
+[[porous.zones]]
+name = "breakwater"
+x = [0.9, 1.1]
+y = [0.0, 0.3]
+material = {{ closure = "huang_van_gent", porosity = 0.45, grain_diameter = 0.015 }}
 """
