@@ -860,3 +860,14 @@ def test_overrides_on_the_valid_case(overrides):
         return
     assert isinstance(case, Case)
     assert _all_finite(case.model_dump())
+
+
+def test_a_list_index_in_set_may_be_written_in_brackets():
+    """`--set porous.zones[0].material.porosity=0.3` is the same as `zones.0.`; a bracket
+    index past the list's end is refused with its key, as the dotted one is."""
+    dotted = load_case_text(TINY + POROUS, overrides=["porous.zones.0.material.porosity=0.3"])
+    brackets = load_case_text(TINY + POROUS, overrides=["porous.zones[0].material.porosity=0.3"])
+    assert brackets.porous.zones[0].material.porosity == 0.3
+    assert brackets == dotted
+    with pytest.raises(CaseError, match="porous.zones.2: index 2 is past the end"):
+        load_case_text(TINY + POROUS, overrides=["porous.zones[2].y=[0.0, 0.1]"])

@@ -939,11 +939,12 @@ def _plain(obj):
 
 
 def parse_override(text: str) -> tuple[list[str], Any]:
-    """'a.b.0=v' -> (['a', 'b', '0'], value); the value is read as TOML, else a string."""
+    """'a.b.0=v' -> (['a', 'b', '0'], value); the value is read as TOML, else a string.
+    A list index may also be written in brackets, 'a.b[0].c=v' (as in Python or jq)."""
     if "=" not in text:
         raise CaseError(f"--set {text!r}: expected KEY=VALUE, e.g. --set time.end=0.5")
     key, raw = text.split("=", 1)
-    key = key.strip()
+    key = re.sub(r"\[\s*(\d+)\s*\]", r".\1", key.strip())
     if not key or any(not part for part in key.split(".")):
         raise CaseError(f"--set {text!r}: empty key path; write it like ppe.tolerance=1e-7")
     raw = raw.strip()
