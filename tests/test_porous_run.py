@@ -60,6 +60,11 @@ def test_reference_run_is_the_rigid_floor_and_its_ratio_is_reported(porous_run, 
     assert 0.95 < m["wave_height_ratio_vs_rigid_theory_end"] < m[
         "wave_height_ratio_energy_theory_end"] < 1.0
     assert m["wave_height_mre_vs_rigid_energy"] < 0.05
+    # and with the bed's Forchheimer drag and inertia in its flow less again (0.82 of its
+    # Darcy loss)
+    assert m["wave_height_ratio_energy_theory_end"] < m[
+        "wave_height_ratio_energy_full_theory_end"] < 1.0
+    assert m["wave_height_mre_vs_rigid_energy_full"] < 0.05
 
 
 def _bed_damping(porous_run, rigid_run):
@@ -132,3 +137,26 @@ def test_porosity_field_in_frames(porous_run):
     # seepage velocities in the bed are small against the wave's orbital velocity
     speed = np.linalg.norm(mesh.point_data["velocity"][:, :2], axis=1)
     assert np.median(speed[in_bed]) < 0.2 * np.median(speed[above]) + 1e-3
+
+
+def test_a_coarse_grained_bed_damps_as_its_flow_with_drag_and_inertia_says(tmp_path):
+    """The volume-averaged model over a bed of 2 cm grains (k_h = 0.76 m/s: the flow in it
+    mostly quadratic drag, its relaxation time k_h / (n g) = 0.2 s not short against the
+    wave's passage): H over the bed / H over the rigid floor follows the energy balance of
+    the nonlinear wave with the bed's Darcy-Forchheimer flow and its pore water's inertia
+    (theory.bed_flow_dissipation); with Darcy's law alone, quasi-steady, that balance says
+    12 % more loss. Measured (dr = 0.02 m, 2026-12-22): 0.9057 at 2.1 m against 0.9077
+    (Darcy 0.7821, (27)-(28) 0.6198), mean relative error 0.0012 against 0.083; with the
+    solver's quadratic drag left out the model's wave ends at 0.879 (mean relative error
+    0.0089) and this fails."""
+    case = load_case("cases/solitary_porous.toml",
+                     ["domain.particle_spacing=0.02", 'porous.model="volume_averaged"',
+                      "porous.zones.0.material.grain_diameter=0.02", "output.frames=false",
+                      "output.plots=false", "output.checkpoint_interval=0"])
+    m = run_case(case, tmp_path, quiet=True)
+    assert m["stopped"] is None
+    assert m["wave_height_mre_vs_rigid_energy_full"] < 0.008
+    assert abs(m["wave_height_ratio_vs_rigid_end"]
+               - m["wave_height_ratio_energy_full_theory_end"]) < 0.01
+    assert m["wave_height_mre_vs_rigid_energy"] > 0.05
+    assert m["wave_height_ratio_vs_rigid_end"] < 0.93  # the bed takes 9 %: it is not a floor

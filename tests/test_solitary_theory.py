@@ -361,3 +361,79 @@ def test_a_thick_bed_and_the_nonlinear_bottom_pressure_damp_less():
     a = 1 - theory.damped_height_ratio_energy(x, *sheet, exact_pressure=False, thin_bed=True)
     b = 1 - theory.damped_height_ratio_energy(x, *sheet, exact_pressure=False)
     assert b == pytest.approx(a, rel=0.02)
+
+
+def _thin_bed_loss(head, dx, thickness, kh, b):
+    """A thin bed's flow is along it and uniform over its depth: q = K(|h'|) |h'| with
+    Ward's law |h'| = q / k_h + b q^2, the loss h_p int q |h'| dx (per rho g)."""
+    i = np.abs(np.gradient(head, dx))
+    q = 2.0 * i / (1.0 / kh + np.sqrt(1.0 / kh**2 + 4.0 * b * i))
+    return thickness * float(np.sum(q * i) * dx)
+
+
+@pytest.mark.parametrize("b", [0.0, 500.0, 5.0e4])
+def test_the_bed_flow_with_forchheimer_drag_is_the_thin_bed_flow_where_the_bed_is_thin(b):
+    """The finite-volume bed flow (theory._bed_flow_dissipation) on a bed 1 cm thick under
+    a head of the paper's wave shape (0.06 m, 1 / k = 0.42 m): its loss is the thin-bed
+    quadrature's within 1 % from Darcy (b = 0) to drag that is mostly quadratic (b = 5e4
+    s2/m2: b k_h |q| about 5 at the steepest head)."""
+    dx = 0.005
+    x = -3.0 + (np.arange(1200) + 0.5) * dx
+    head = 0.06 / np.cosh(2.372 * x) ** 2
+    model = theory._bed_flow_dissipation(head, dx, 0.01, KH, b, cells=4)
+    assert model == pytest.approx(_thin_bed_loss(head, dx, 0.01, KH, b), rel=0.01)
+
+
+@pytest.mark.parametrize("conductivity, inertia", [(KH, 0.0), (0.763, 0.0), (0.763, 0.418)])
+def test_the_bed_flow_of_a_thick_bed_is_the_linear_theory_mode_by_mode(conductivity, inertia):
+    """Linear flow (b = 0) through a 0.2 m bed under the same head, 10 rows: the grid's
+    loss is the exact one, each Fourier mode of the head answering with
+    |k| tanh(|k| h_p) (the harmonic head of theory.darcy_dissipation), times
+    1 / (1 + (k A k_h)^2) with the pore water's inertia (A = c / (n g): 0.418 s for the
+    paper's wave over n = 0.39; 2 cm grains, k_h = 0.763 m/s, keep half the loss), within
+    1 %."""
+    dx = 0.02
+    x = -3.0 + (np.arange(300) + 0.5) * dx
+    head = 0.06 / np.cosh(2.372 * x) ** 2
+    model = theory._bed_flow_dissipation(head, dx, 0.2, conductivity, 0.0, cells=10,
+                                         inertia=inertia)
+    n = 2**14
+    xs = (np.arange(n) - n // 2) * (40.0 / n)
+    k = np.abs(2.0 * np.pi * np.fft.fftfreq(n, 40.0 / n))
+    modes = np.abs(np.fft.fft(0.06 / np.cosh(2.372 * xs) ** 2) / n) ** 2
+    response = k * np.tanh(k * 0.2) / (1.0 + (k * inertia * conductivity) ** 2)
+    exact = conductivity * 40.0 * float(np.sum(modes * response))
+    assert model == pytest.approx(exact, rel=0.01)
+
+
+def test_forchheimer_drag_lowers_the_beds_loss_as_its_flow_grows():
+    """Darcy-Forchheimer loss (theory.bed_flow_dissipation, quasi-steady): the Darcy loss
+    when b = 0; below it by a share that grows with the grain (0.83 of it for the paper's
+    bed, d = 5.5 mm, b = 509 s2/m2; 0.41 for 2 cm grains); and from Darcy's H^2 towards
+    the H^1.5 of a purely quadratic drag as the wave grows. The pore water's inertia lowers
+    it again, hardly for the paper's bed (0.99) and much for 2 cm grains."""
+    w = exact_solitary_wave(0.06, 0.2)
+    linear = theory.darcy_dissipation(w, 0.2, KH)
+    assert theory.bed_flow_dissipation(w, 0.2, KH, 0.0) == linear
+    paper = theory.bed_flow_dissipation(w, 0.2, KH, 509.5) / linear
+    assert 0.80 < paper < 0.86
+    coarse = 0.763  # k_h of 2 cm grains, n = 0.39 [m/s]
+    big = (theory.bed_flow_dissipation(w, 0.2, coarse, 122.0)
+           / theory.darcy_dissipation(w, 0.2, coarse))
+    assert 0.38 < big < 0.45
+    # the loss's growth with the height: H^2 for Darcy, H^1.5 for quadratic drag alone
+    small = exact_solitary_wave(0.03, 0.2)
+    slope = [np.log(theory.bed_flow_dissipation(w, 0.2, KH, b)
+                    / theory.bed_flow_dissipation(small, 0.2, KH, b)) / np.log(2.0)
+             for b in (0.0, 509.5, 1e6)]
+    assert slope[0] > slope[1] > slope[2]
+    assert slope[0] == pytest.approx(2.0, abs=0.1) and slope[2] == pytest.approx(1.5, abs=0.1)
+    with_inertia = theory.bed_flow_dissipation(w, 0.2, KH, 509.5, porosity=0.39) / linear
+    assert 0.97 * paper < with_inertia < 0.995 * paper
+    coarse_inertia = (theory.bed_flow_dissipation(w, 0.2, coarse, 122.0, porosity=0.39)
+                      / theory.darcy_dissipation(w, 0.2, coarse))
+    assert coarse_inertia < 0.95 * big  # 0.378 against 0.415 (inertia alone: 0.62)
+    damped = theory.damped_height_ratio_energy([2.1], 0.06, 0.2, 0.2, KH, 9.81,
+                                               forchheimer=509.5)[0]
+    darcy = theory.damped_height_ratio_energy([2.1], 0.06, 0.2, 0.2, KH, 9.81)[0]
+    assert 1 - damped == pytest.approx(paper * (1 - darcy), rel=0.05)

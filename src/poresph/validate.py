@@ -238,6 +238,20 @@ def porous_bed(case):
     return None
 
 
+def bed_flow_coefficients(case) -> tuple[float, float]:
+    """(b, n) of the bed porous_bed finds: b [s2/m2] of Ward's law
+    |grad h| = |q| / k_h + b |q|^2 (its material's quadratic drag in the volume-averaged
+    form, beta / (n g): the physical law, whichever porous.model the run uses) and its
+    porosity n; (0, 1) without a bed."""
+    from .numerics.porous_field import zone_materials
+
+    x0 = case.wave.crest_x
+    for mat in zone_materials(case, consistent=True):
+        if mat.polygon[:, 0].max() > x0:
+            return float(mat.beta / (mat.porosity * case.fluid.gravity)), float(mat.porosity)
+    return 0.0, 1.0
+
+
 def wave_height_mre(case, t, x_crest, eta_crest) -> tuple[float, dict]:
     """Mean relative error of H/H_i against (27)-(28) over the porous bed.
 
@@ -696,6 +710,17 @@ def _reference(case, out_dir) -> tuple[dict, dict]:
                      np.mean(np.abs(series["model"] - energy) / energy)),
                  wave_height_ratio_vs_rigid_theory_end=float(series["theory"][-1]),
                  wave_height_ratio_energy_theory_end=float(energy[-1]))
+        # the same balance with the bed's full momentum balance in its flow (Forchheimer
+        # drag, the pore water's inertia), as the volume-averaged model has it
+        # (docs/validation.md section 2)
+        b, n = bed_flow_coefficients(case)
+        full = damped_height_ratio_energy(series["x"], case.wave.amplitude, case.wave_depth,
+                                          h_p, k_h, case.fluid.gravity, forchheimer=b,
+                                          porosity=n)
+        series["energy_full_theory"] = full
+        m.update(wave_height_mre_vs_rigid_energy_full=float(
+                     np.mean(np.abs(series["model"] - full) / full)),
+                 wave_height_ratio_energy_full_theory_end=float(full[-1]))
     return m, series
 
 
@@ -715,7 +740,10 @@ def _reference_lines(case, values: dict) -> list[str]:
             f"time {fmt(values.get('wave_height_ratio_vs_rigid_end'))} ((27)-(28) "
             f"{fmt(values.get('wave_height_ratio_vs_rigid_theory_end'))}, the energy balance of the "
             f"nonlinear wave {fmt(values.get('wave_height_ratio_energy_theory_end'))}; mean "
-            f"relative error against the latter {fmt(values.get('wave_height_mre_vs_rigid_energy'))})"]
+            f"relative error against the latter {fmt(values.get('wave_height_mre_vs_rigid_energy'))}; "
+            "with the bed's Forchheimer drag and inertia "
+            f"{fmt(values.get('wave_height_ratio_energy_full_theory_end'))}, mean relative "
+            f"error {fmt(values.get('wave_height_mre_vs_rigid_energy_full'))})"]
 
 
 def _surface(case, out_dir) -> tuple[dict, list]:
@@ -1061,7 +1089,9 @@ VALIDATIONS = (
                lambda m: [("H/H_rigid vs (27)-(28), mean rel. error",
                            m["wave_height_mre_vs_rigid"], "0.015"),
                           ("H/H_rigid vs energy balance, mean rel. error",
-                           m.get("wave_height_mre_vs_rigid_energy"), "-")],
+                           m.get("wave_height_mre_vs_rigid_energy"), "-"),
+                          ("H/H_rigid vs energy balance, bed's drag and inertia, mean rel. error",
+                           m.get("wave_height_mre_vs_rigid_energy_full"), "-")],
                _reference_plot),
     Validation("comparison with the measured surface",
                lambda case: bool(case.output.measured_surface), _surface, _surface_lines,

@@ -168,7 +168,10 @@ def plot_damping_vs_rigid(series: dict, case_name: str, path: Path) -> Path:
     ax.plot(x, series["theory"][order], "-", label="(27)-(28)")
     if "energy_theory" in series:
         ax.plot(x, series["energy_theory"][order], "--",
-                label="energy balance, nonlinear wave, whole bed")
+                label="energy balance, nonlinear wave, whole bed (Darcy)")
+    if "energy_full_theory" in series:
+        ax.plot(x, series["energy_full_theory"][order], ":",
+                label="the same with the bed's Forchheimer drag and inertia")
     ax.set_xlabel("x from the start of the bed [m]")
     ax.set_ylabel("$H / H_{rigid}$")
     ax.set_ylim(0.85, 1.05)
