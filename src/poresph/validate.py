@@ -1090,7 +1090,7 @@ VALIDATIONS = (
                            m["wave_height_mre_vs_rigid"], "0.015"),
                           ("H/H_rigid vs energy balance, mean rel. error",
                            m.get("wave_height_mre_vs_rigid_energy"), "-"),
-                          ("H/H_rigid vs energy balance, bed's drag and inertia, mean rel. error",
+                          ("H/H_rigid vs full energy balance, mean rel. error",
                            m.get("wave_height_mre_vs_rigid_energy_full"), "-")],
                _reference_plot),
     Validation("comparison with the measured surface",
