@@ -871,3 +871,15 @@ def test_a_list_index_in_set_may_be_written_in_brackets():
     assert brackets == dotted
     with pytest.raises(CaseError, match="porous.zones.2: index 2 is past the end"):
         load_case_text(TINY + POROUS, overrides=["porous.zones[2].y=[0.0, 0.1]"])
+
+
+def test_set_adds_a_first_list_item_to_a_case_without_it():
+    """`--set porous.zones.0....` on a case with no [[porous.zones]] makes the list's
+    first table (it was a table keyed "0", refused as "porous.zones: Input should be a
+    valid list")."""
+    case = load_case_text(TINY, overrides=[
+        "porous.zones.0.x=[0.0, 0.3]", "porous.zones.0.y=[0.0, 0.04]",
+        'porous.zones.0.material={porosity=0.4, grain_diameter=0.01}'])
+    assert len(case.porous.zones) == 1 and case.porous.zones[0].material.porosity == 0.4
+    with pytest.raises(CaseError, match="porous.zones.1: index 1 is past the end"):
+        load_case_text(TINY, overrides=["porous.zones.1.x=[0.0, 0.3]"])

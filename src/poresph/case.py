@@ -958,7 +958,7 @@ def parse_override(text: str) -> tuple[list[str], Any]:
 def apply_override(doc: dict, path: list[str], value: Any) -> None:
     node: Any = doc
     for depth, part in enumerate(path[:-1]):
-        node = _descend(node, part, path[: depth + 1])
+        node = _descend(node, part, path[: depth + 1], path[depth + 1].isdigit())
     last = path[-1]
     if isinstance(node, list):
         i = _index(last, node, path)
@@ -972,16 +972,18 @@ def apply_override(doc: dict, path: list[str], value: Any) -> None:
         raise CaseError(f"--set {'.'.join(path)}: {'.'.join(path[:-1])} is a value, not a section")
 
 
-def _descend(node, part, sofar):
+def _descend(node, part, sofar, indexed=False):
+    """The child ``part`` of node, made where it is missing: a list when the path goes on
+    with an index (``--set porous.zones.0.x=...`` on a case without zones), else a table."""
     if isinstance(node, list):
         i = _index(part, node, sofar)
         if i == len(node):
-            node.append({})
+            node.append([] if indexed else {})
         return node[i]
     if not isinstance(node, dict):
         raise CaseError(f"--set {'.'.join(sofar)}: {'.'.join(sofar[:-1])} is a value, not a section")
     if part not in node:
-        node[part] = {}
+        node[part] = [] if indexed else {}
     return node[part]
 
 
