@@ -125,6 +125,19 @@ def test_coarse_porous_run_follows_the_damping_theory(porous_run, tight_run):
     assert 0.7 < lost_model / lost_theory < 1.4, (lost_model, lost_theory)
 
 
+@pytest.mark.xfail(strict=True, reason=(
+    "the water over a porous bed gains volume as the wave passes (int eta dx +2.6 % of the "
+    "wave's by 0.6 s here, -0.7 % over the rigid floor; +7.8 % / +4.9 % over 1.35 s in the "
+    "shipped case with the paper's / the volume-averaged model): a known defect of the "
+    "water/medium interface, docs/validation.md section 2"))
+def test_the_water_over_a_porous_bed_keeps_its_volume(porous_run, rigid_run):
+    """int eta dx over the tank (surface_volume_change_fraction) changes over the bed as it
+    does over the rigid floor, within 1 % of the wave's volume: the bed holds its water."""
+    _, _, m = porous_run
+    assert abs(m["surface_volume_change_fraction"]
+               - rigid_run[2]["surface_volume_change_fraction"]) < 0.01
+
+
 def test_porosity_field_in_frames(porous_run):
     case, out, m = porous_run
     last = sorted(glob.glob(str(out / "particles" / "*.vtu")))[-1]

@@ -46,3 +46,20 @@ def test_gauges_see_the_wave_pass(coarse):
         assert abs(t_peak - (x - 0.8) / c) < 0.06
         # a gauge reads the top particle of its column: at dr = a/3 that jitters by ~ a/6
         assert 0.8 * 0.06 < eta.max() < 1.2 * 0.06
+
+
+def test_the_surface_keeps_the_waters_volume(coarse):
+    """int eta dx over the tank (surface_volume_change): a closed tank over a rigid floor
+    neither gains nor loses water; measured -0.71 % of the wave's volume by 0.6 s
+    (dr = 0.02 m; -0.3 % at 0.01 m over 1.35 s), the start's adjustment; a surface read
+    0.05 dr high along the tank would be +5.6 %."""
+    case, out, m = coarse
+    assert abs(m["surface_volume_change_fraction"]) < 0.015
+    assert m["surface_volume_change_m2"] == pytest.approx(
+        m["surface_volume_change_fraction"] * _wave_volume(out), rel=1e-9)
+
+
+def _wave_volume(out):
+    from poresph.validate import read_surface
+    t, x, eta = read_surface(out / "surface.csv")[0]
+    return float(np.trapezoid(eta, x))

@@ -160,6 +160,23 @@ def reference_crest(case) -> float:
     return probe.crest(eta)[1]
 
 
+def surface_volume_change(surfaces) -> dict:
+    """The water the surface holds above the still-water level, int eta dx over the
+    tank [m3 per m of crest], at the last surface output against the first
+    (``surface_volume_change_m2``) and that as a fraction of the first
+    (``surface_volume_change_fraction``, the wave's own volume for a solitary wave). No
+    water enters or leaves a closed tank, and a porous bed holds its water: it should
+    stay 0 (over a rigid floor the paper's wave keeps it within 0.3 % at dr = 0.01 m; over
+    its porous bed it grows by 7.8 % in 1.35 s with the paper's model and 4.9 % with the
+    volume-averaged one, a known defect: docs/validation.md section 2)."""
+    if len(surfaces) < 2:
+        return {}
+    first = float(np.trapezoid(surfaces[0][2], surfaces[0][1]))
+    last = float(np.trapezoid(surfaces[-1][2], surfaces[-1][1]))
+    return {"surface_volume_change_m2": last - first,
+            "surface_volume_change_fraction": (last - first) / first if first > 0 else math.nan}
+
+
 def solitary_metrics(case, out_dir: str | Path) -> tuple[dict, dict]:
     """(metrics, series) of a solitary-wave run from crest.csv and surface.csv.
 
@@ -207,6 +224,7 @@ def solitary_metrics(case, out_dir: str | Path) -> tuple[dict, dict]:
         "celerity_theory": c,
         "wave_theory": case.wave.theory.value,
     }
+    metrics.update(surface_volume_change(surfaces))
     series = {
         "t": t, "x_crest": xc, "eta_crest": ec,
         "x_theory": theory_crest_position(t, x0, c),
@@ -637,6 +655,10 @@ def _solitary_lines(case, values: dict) -> list[str]:
              f"{fmt(values.get('crest_position_error_m'))} m"]
     lines += [f"  profile RMS / a at t = {t} s: {fmt(v)}"
               for t, v in values.get("profile_rms_over_a", {}).items()]
+    if "surface_volume_change_m2" in values:
+        lines.append(f"  water above the still-water level, last output against the first: "
+                     f"{fmt(values['surface_volume_change_m2'])} m3/m "
+                     f"({fmt(values.get('surface_volume_change_fraction'))} of it)")
     return lines
 
 
