@@ -115,9 +115,9 @@ def _bed_flow_dissipation(head, dx, bed_thickness, conductivity, forchheimer, ce
     inertia, which in the wave's frame (q a function of x - c t) is -A dq/dx with
     A = c / (n g) (``inertia`` [s]; 0: the quasi-steady flow). A staggered (MAC) grid of
     ``cells`` rows over the thickness: q on the faces, h in the cells, the inertia
-    differenced from ahead of the wave (second-order upwind); R by under-relaxed Picard iteration (one solve when
-    b = 0). With A = 0 and b = 0 the head is harmonic (the Darcy flow of
-    darcy_dissipation)."""
+    differenced from ahead of the wave (second-order upwind); R by under-relaxed Picard
+    iteration (one solve when b = 0). With A = 0 and b = 0 the head is harmonic (the
+    Darcy flow of darcy_dissipation)."""
     import scipy.sparse as sp
     import scipy.sparse.linalg as spla
 
