@@ -470,10 +470,12 @@ class Simulation:
         with self.timers("ppe_solve"):
             unknown = self.status[:nu] == ppe.UNKNOWN
             x0 = np.where(unknown, self.piezo[:nu] - ref, 0.0)
+            diagonal = ppe.assembled_diagonal(mat, self.wall_map)
             # below this residual a pressure error is under tol rho0 |b| dr: round-off
             floor = (self.case.ppe.tolerance * self.rho0 * float(np.hypot(*self.body))
-                     * self.dr * float(np.linalg.norm(ppe.assembled_diagonal(mat, self.wall_map))))
-            p_new, stats = self.solver.solve(mat, self.rhs, x0, atol=floor, first_fixed=nf)
+                     * self.dr * float(np.linalg.norm(diagonal)))
+            p_new, stats = self.solver.solve(mat, self.rhs, x0, atol=floor, first_fixed=nf,
+                                             diagonal=diagonal)
             p_new = np.where(unknown, p_new, self.pd[:nu])
             p_new += ref
             self.pd += ref

@@ -569,7 +569,8 @@ def _vcycle(fine, ca, pp, rr, vec_off, coarse_inv, dg, xs, bs, rs, b, out):
     """One symmetric V-cycle z = M^-1 b: forward Gauss-Seidel, restrict, ..., the coarsest
     level by its dense inverse, ..., prolong, backward Gauss-Seidel. ``fine``: the fine
     matrix (indptr, indices, data); ``ca``: the coarse matrices (levels 1..), ``pp``/``rr``:
-    prolongators/restrictors, flattened (_flatten); dg (the levels' diagonals, _diagonals),
+    prolongators/restrictors, flattened (_flatten); dg (the levels' diagonals: the fine one
+    and _coarse_diagonals'),
     xs, bs, rs: level vectors concatenated at vec_off (level k is [vec_off[k],
     vec_off[k+1]))."""
     top = vec_off.shape[0] - 2
@@ -615,10 +616,11 @@ def _dot(a, b):
 
 
 @njit(cache=True)
-def _diagonals(fine, ca, vec_off, dg):
-    """The diagonals of the smoothed levels (all but the coarsest), at vec_off in dg."""
-    for k in range(vec_off.shape[0] - 2):
-        a_ptr, a_idx, a_dat = _level_matrix(fine, ca, k)
+def _coarse_diagonals(ca, vec_off, dg):
+    """The diagonals of the smoothed coarse levels (1 .. L-2), at vec_off in dg; they
+    change only with the levels (MultigridPreconditioner._set_levels)."""
+    for k in range(1, vec_off.shape[0] - 2):
+        a_ptr, a_idx, a_dat = _part(ca, k - 1)
         _diagonal(a_ptr, a_idx, a_dat, dg[vec_off[k]:vec_off[k + 1]])
 
 
@@ -626,10 +628,9 @@ def _diagonals(fine, ca, vec_off, dg):
 def _pcg(fine, ca, pp, rr, vec_off, coarse_inv, dg, xs, bs, rs, rhs, x, tol, atol,
          max_iterations, r, z, d, q):
     """Conjugate gradients on A x = rhs preconditioned by _vcycle, from the x given;
-    stops at |r| <= max(tol |rhs|, atol). Returns (iterations, |r|, |rhs|). ``dg``:
-    workspace for the levels' diagonals (length vec_off[-1])."""
+    stops at |r| <= max(tol |rhs|, atol). Returns (iterations, |r|, |rhs|). ``dg``: the
+    smoothed levels' diagonals at vec_off (the fine one this matrix's)."""
     a_ptr, a_idx, a_dat = fine
-    _diagonals(fine, ca, vec_off, dg)
     bnorm = math.sqrt(_dot(rhs, rhs))
     if bnorm == 0.0:
         x[:] = 0.0
@@ -733,9 +734,12 @@ class MultigridPreconditioner:
 
     def _set_levels(self, mats) -> None:
         """All levels' matrices, the finest first: levels 1 .. L-2 are kept in CSR, the
-        coarsest is inverted densely (a one-level hierarchy is just that inverse)."""
+        coarsest is inverted densely (a one-level hierarchy is just that inverse); the
+        coarse levels' diagonals are taken once here (the fine one each solve)."""
         self.ca = _flatten(mats[1:-1])
         self.coarse_inv = _coarse_inverse(mats[-1].toarray())
+        self.dg = np.zeros(self.vec_off[-1])
+        _coarse_diagonals(self.ca, self.vec_off, self.dg)
 
     def set_fine(self, mat) -> None:
         """Take the new fine matrix only; the coarse operators stay those of an earlier
@@ -755,12 +759,19 @@ class MultigridPreconditioner:
             mats.append((R @ mats[-1] @ P).tocsr())
         self._set_levels(mats)
 
-    def pcg(self, rhs, x, tol, max_iterations, work, atol=0.0):
+    def pcg(self, rhs, x, tol, max_iterations, work, atol=0.0, diagonal=None):
         """CG with this V-cycle on the fine matrix, x updated in place (_pcg); returns
-        (iterations, |r|, |rhs|)."""
-        dg = getattr(self, "dg", None)  # (absent from a solver pickled by older code)
+        (iterations, |r|, |rhs|). ``diagonal``: the fine matrix's, where the caller has
+        it (ppe.assembled_diagonal; searched for in the rows otherwise)."""
+        dg = getattr(self, "dg", None)  # (not saved in a checkpoint: formed again)
         if dg is None or dg.shape[0] != self.vec_off[-1]:
             dg = self.dg = np.zeros(self.vec_off[-1])
+            _coarse_diagonals(self.ca, self.vec_off, dg)
+        n = int(self.vec_off[1])
+        if diagonal is not None:
+            dg[:n] = diagonal
+        else:
+            _diagonal(*self.fine, dg[:n])
         return _pcg(self.fine, self.ca, self.pp, self.rr, self.vec_off, self.coarse_inv,
                     dg, self.xs, self.bs, self.rs, rhs, x, tol, atol, max_iterations, *work)
 
@@ -803,6 +814,7 @@ class PressureSolver:
     def __getstate__(self):
         state = dict(vars(self))
         state["_work"] = None  # CG's workspace (_cg makes it again)
+        state["_diagonal"] = None  # the last solve's matrix's (each solve gives its own)
         return state
 
     def _build(self, mat):
@@ -811,14 +823,16 @@ class PressureSolver:
         self._uses = 0
         self.rebuilds += 1
 
-    def solve(self, mat, rhs, x0, atol: float = 0.0, first_fixed: int | None = None
-              ) -> tuple[np.ndarray, SolveStats]:
+    def solve(self, mat, rhs, x0, atol: float = 0.0, first_fixed: int | None = None,
+              diagonal=None) -> tuple[np.ndarray, SolveStats]:
         """Solve mat p = rhs from x0 to |r| <= max(tolerance |rhs|, atol): ``atol`` is the
         floor below which a residual does not matter (a right-hand side of round-off, as
         still water gives, cannot be met relatively). When the solve fails and
         ``first_fixed`` (the first wall row) is given, blocks tied to no known pressure
         (``floating_rows``) get p = 0 on their wall rows and the system is solved again
-        (SolveStats.pinned)."""
+        (SolveStats.pinned). ``diagonal``: mat's, where the caller has it (the smoother
+        needs it; assembled_diagonal)."""
+        self._diagonal = diagonal
         rebuilt = False
         self._atol = float(atol)
         if self._pre is None or self._n != mat.shape[0] or self._uses >= self.max_reuse:
@@ -845,6 +859,7 @@ class PressureSolver:
         if pins.size:  # a singular block: p = 0 on its wall rows, and solve again
             self.pinned_solves += 1
             mat, rhs = pin_rows(mat, rhs, pins)
+            self._diagonal = None  # (the pinned rows' differs)
             start = x0.copy()
             start[pins] = 0.0
             self._build(mat)
@@ -863,7 +878,8 @@ class PressureSolver:
             self._work = tuple(np.empty(n) for _ in range(4))
         x = x0.copy()
         its, rnorm, bnorm = self._pre.pcg(rhs, x, self.tolerance, max_iterations, self._work,
-                                          getattr(self, "_atol", 0.0))
+                                          getattr(self, "_atol", 0.0),
+                                          getattr(self, "_diagonal", None))
         res = rnorm / bnorm if bnorm > 0 else 0.0
         ok = rnorm <= max(self.tolerance * bnorm, getattr(self, "_atol", 0.0))
         return x, int(its), float(res), bool(ok)
