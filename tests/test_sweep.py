@@ -236,3 +236,17 @@ def test_killed_worker_is_retried_and_resumes(tmp_path, monkeypatch):
     assert len(resumed) == 1 and resumed[0]["resumes"] == 1
     point = [p.index for p in load_sweep(path).points if p.name == resumed[0]["folder"]][0]
     assert_same_run(out / resumed[0]["folder"], _alone(path, point, tmp_path / "alone"))
+
+
+@pytest.mark.parametrize("path", sorted(Path(__file__).resolve().parent.parent.glob("sweeps/*.toml")),
+                         ids=lambda p: p.name)
+def test_every_shipped_sweep_loads_and_plots_metrics_its_points_write(path):
+    """A shipped sweep file loads (each point's case validated) and its plot reads metrics
+    its cases write: a reference run where the plot reads a ``_vs_rigid`` metric."""
+    from poresph.study import load_sweep
+    sweep = load_sweep(path)
+    assert sweep.points
+    metric = (sweep.plot or {}).get("metric", "")
+    reference = (sweep.plot or {}).get("reference", "")
+    if "vs_rigid" in metric or "_full_" in reference or "energy" in reference:
+        assert all(p.case.output.reference_run == "rigid_bed" for p in sweep.points)
