@@ -244,16 +244,20 @@ def porous_bed(case):
     from .numerics.porous_field import zone_materials
     from .physics.porous import hydraulic_conductivity
 
-    x0 = case.wave.crest_x
+    mat = _bed_material(case, zone_materials(case))
+    if mat is None:
+        return None
+    poly = mat.polygon
     nu = case.fluid.viscosity / case.fluid.density
-    for zone, mat in zip(case.porous.zones, zone_materials(case)):
-        poly = mat.polygon
-        if poly[:, 0].max() <= x0:
-            continue
-        thickness = float(poly[:, 1].max() - poly[:, 1].min())
-        k_h = hydraulic_conductivity(mat.permeability, nu, case.fluid.gravity)
-        return max(float(poly[:, 0].min()), x0), float(poly[:, 0].max()), thickness, k_h
-    return None
+    thickness = float(poly[:, 1].max() - poly[:, 1].min())
+    k_h = hydraulic_conductivity(mat.permeability, nu, case.fluid.gravity)
+    return max(float(poly[:, 0].min()), case.wave.crest_x), float(poly[:, 0].max()), thickness, k_h
+
+
+def _bed_material(case, materials):
+    """The first zone (of ``materials``, numerics/porous_field.py zone_materials) that
+    reaches beyond the wave's initial crest: the bed the wave crosses; None without."""
+    return next((m for m in materials if m.polygon[:, 0].max() > case.wave.crest_x), None)
 
 
 def bed_flow_coefficients(case) -> tuple[float, float]:
@@ -263,11 +267,10 @@ def bed_flow_coefficients(case) -> tuple[float, float]:
     porosity n; (0, 1) without a bed."""
     from .numerics.porous_field import zone_materials
 
-    x0 = case.wave.crest_x
-    for mat in zone_materials(case, consistent=True):
-        if mat.polygon[:, 0].max() > x0:
-            return float(mat.beta / (mat.porosity * case.fluid.gravity)), float(mat.porosity)
-    return 0.0, 1.0
+    mat = _bed_material(case, zone_materials(case, consistent=True))
+    if mat is None:
+        return 0.0, 1.0
+    return float(mat.beta / (mat.porosity * case.fluid.gravity)), float(mat.porosity)
 
 
 def wave_height_mre(case, t, x_crest, eta_crest) -> tuple[float, dict]:

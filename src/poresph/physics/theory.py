@@ -209,8 +209,7 @@ def bed_flow_dissipation(wave, bed_thickness: float, conductivity: float,
         return linear
     d, g = wave.depth, wave.gravity
     dy = bed_thickness / cells
-    k_wave = np.sqrt(3.0 * wave.amplitude / (4.0 * d**3))
-    dx = min(dy, 0.1 / k_wave)
+    dx = min(dy, 0.1 / solitary_wavenumber(wave.amplitude, d))
     half = max(5.0 * bed_thickness, wave.extent(1e-4))
     nx = int(np.ceil(2.0 * half / dx))
     step = 2.0 * half / nx
