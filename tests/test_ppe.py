@@ -160,3 +160,46 @@ def test_pickled_solver_leaves_out_what_it_rebuilds_and_solves_the_same():
     p2, s2 = restored.solve(mat, b2, np.zeros(pb["n"]))
     assert not s1.rebuilt and not s2.rebuilt
     assert np.array_equal(p1, p2) and s1.iterations == s2.iterations
+
+
+def test_one_pass_sweep_gives_the_sweep_and_its_residual():
+    """ppe._smooth_from_zero (the V-cycle's sweep down for a symmetric matrix) against a
+    forward Gauss-Seidel sweep from zero written out row by row and the residual after
+    it; on an unsymmetric matrix it must not agree (it reads the rows as columns)."""
+    import scipy.sparse as sp
+    pb = _problem(12, 1.3, Kernel.WENDLAND_C2.code)
+    mat = _assemble(pb, pb["outside"], np.zeros(pb["n"])).tocsr()
+    assert abs(mat - mat.T).max() == 0.0  # assemble's matrix is symmetric
+    rng = np.random.default_rng(3)
+    b = rng.standard_normal(pb["n"])
+
+    def reference(a):
+        dense = a.toarray()
+        x = np.zeros(a.shape[0])
+        for i in range(a.shape[0]):
+            x[i] = (b[i] - dense[i, :i] @ x[:i]) / dense[i, i]
+        return x, b - dense @ x
+
+    for a, agrees in ((mat, True), ((mat + sp.triu(mat, 1) * 0.3).tocsr(), False)):
+        x, r = np.empty(a.shape[0]), np.empty(a.shape[0])
+        ppe._smooth_from_zero(a.indptr.astype(np.int64), a.indices.astype(np.int32), a.data,
+                              a.diagonal(), x, b, r)
+        x_ref, r_ref = reference(a)
+        close = (np.allclose(x, x_ref, rtol=0, atol=1e-12 * abs(x_ref).max())
+                 and np.allclose(r, r_ref, rtol=0, atol=1e-12 * abs(b).max()))
+        assert close == agrees
+
+
+def test_solver_takes_the_one_pass_sweeps_only_for_a_symmetric_matrix():
+    import scipy.sparse as sp
+    pb = _problem(12, 1.3, Kernel.WENDLAND_C2.code)
+    mat = _assemble(pb, pb["outside"], np.zeros(pb["n"])).tocsr()
+    b = np.where(pb["outside"], 0.0, np.sin(5.0 * pb["x"]))
+    results = []
+    for a in (mat, (mat + sp.triu(mat, 1) * 1e-9).tocsr()):
+        solver = PressureSolver(1e-10, 200)
+        p, stats = solver.solve(a, b, np.zeros(pb["n"]))
+        assert stats.converged
+        results.append((solver.symmetric, p))
+    assert results[0][0] and not results[1][0]
+    assert np.allclose(results[0][1], results[1][1], rtol=0, atol=1e-6 * abs(results[0][1]).max())

@@ -502,6 +502,28 @@ def _gauss_seidel(indptr, indices, data, diag, x, b, forward):
 
 
 @njit(cache=True)
+def _smooth_from_zero(indptr, indices, data, diag, x, b, r):
+    """A forward Gauss-Seidel sweep from x = 0 and the residual r = b - A x after it, in
+    one pass over the entries instead of two (the sweep, then _residual), for a
+    symmetric A: when row i is reached, r_i already holds b_i minus the lower part
+    sum_{j<i} a_ij x_j (scattered there by the rows j before it, a_ji = a_ij), which is
+    what the sweep from zero needs; x_i's own column is then scattered into every row,
+    so that r = b - A x once all rows are done. The same x and r as the two passes but
+    for round-off (the sums are taken in another order)."""
+    n = indptr.shape[0] - 1
+    for i in range(n):
+        r[i] = b[i]
+    for i in range(n):
+        if diag[i] == 0.0:
+            x[i] = 0.0
+            continue
+        xi = r[i] / diag[i]
+        x[i] = xi
+        for k in range(indptr[i], indptr[i + 1]):
+            r[indices[k]] -= data[k] * xi
+
+
+@njit(cache=True)
 def _axpy_norm(alpha, d, q, x, r):
     """x += alpha d, r -= alpha q; returns |r|^2."""
     acc = 0.0
@@ -565,9 +587,10 @@ def _level_matrix(fine, ca, k):
 
 
 @njit(cache=True)
-def _vcycle(fine, ca, pp, rr, vec_off, coarse_inv, dg, xs, bs, rs, b, out):
+def _vcycle(fine, ca, pp, rr, vec_off, coarse_inv, dg, xs, bs, rs, b, out, symmetric):
     """One symmetric V-cycle z = M^-1 b: forward Gauss-Seidel, restrict, ..., the coarsest
-    level by its dense inverse, ..., prolong, backward Gauss-Seidel. ``fine``: the fine
+    level by its dense inverse, ..., prolong, backward Gauss-Seidel. ``symmetric``: the
+    matrices are, so the sweep down and its residual are one pass (_smooth_from_zero). ``fine``: the fine
     matrix (indptr, indices, data); ``ca``: the coarse matrices (levels 1..), ``pp``/``rr``:
     prolongators/restrictors, flattened (_flatten); dg (the levels' diagonals: the fine one
     and _coarse_diagonals'),
@@ -578,9 +601,13 @@ def _vcycle(fine, ca, pp, rr, vec_off, coarse_inv, dg, xs, bs, rs, b, out):
     for k in range(top):
         lo, hi, nxt = vec_off[k], vec_off[k + 1], vec_off[k + 2]
         a_ptr, a_idx, a_dat = _level_matrix(fine, ca, k)
-        xs[lo:hi] = 0.0
-        _gauss_seidel(a_ptr, a_idx, a_dat, dg[lo:hi], xs[lo:hi], bs[lo:hi], True)
-        _residual(a_ptr, a_idx, a_dat, xs[lo:hi], bs[lo:hi], rs[lo:hi])
+        if symmetric:
+            _smooth_from_zero(a_ptr, a_idx, a_dat, dg[lo:hi], xs[lo:hi], bs[lo:hi],
+                              rs[lo:hi])
+        else:
+            xs[lo:hi] = 0.0
+            _gauss_seidel(a_ptr, a_idx, a_dat, dg[lo:hi], xs[lo:hi], bs[lo:hi], True)
+            _residual(a_ptr, a_idx, a_dat, xs[lo:hi], bs[lo:hi], rs[lo:hi])
         r_ptr, r_idx, r_dat = _part(rr, k)
         _spmv(r_ptr, r_idx, r_dat, rs[lo:hi], bs[hi:nxt])
     _dense_matvec(coarse_inv, bs[vec_off[top]:vec_off[top + 1]], xs[vec_off[top]:vec_off[top + 1]])
@@ -626,7 +653,7 @@ def _coarse_diagonals(ca, vec_off, dg):
 
 @njit(cache=True)
 def _pcg(fine, ca, pp, rr, vec_off, coarse_inv, dg, xs, bs, rs, rhs, x, tol, atol,
-         max_iterations, r, z, d, q):
+         max_iterations, symmetric, r, z, d, q):
     """Conjugate gradients on A x = rhs preconditioned by _vcycle, from the x given;
     stops at |r| <= max(tol |rhs|, atol). Returns (iterations, |r|, |rhs|). ``dg``: the
     smoothed levels' diagonals at vec_off (the fine one this matrix's)."""
@@ -641,7 +668,7 @@ def _pcg(fine, ca, pp, rr, vec_off, coarse_inv, dg, xs, bs, rs, rhs, x, tol, ato
     if rnorm <= limit:
         return 0, rnorm, bnorm
     blowup = 1e3 * max(bnorm, rnorm)  # a residual above this: diverging
-    _vcycle(fine, ca, pp, rr, vec_off, coarse_inv, dg, xs, bs, rs, r, z)
+    _vcycle(fine, ca, pp, rr, vec_off, coarse_inv, dg, xs, bs, rs, r, z, symmetric)
     d[:] = z
     rz = _dot(r, z)
     its = 0
@@ -656,7 +683,7 @@ def _pcg(fine, ca, pp, rr, vec_off, coarse_inv, dg, xs, bs, rs, rhs, x, tol, ato
         rnorm = math.sqrt(rr2)
         if rnorm <= limit or rnorm > blowup:  # converged, or diverging: let the caller rebuild
             break
-        _vcycle(fine, ca, pp, rr, vec_off, coarse_inv, dg, xs, bs, rs, r, z)
+        _vcycle(fine, ca, pp, rr, vec_off, coarse_inv, dg, xs, bs, rs, r, z, symmetric)
         rz_new = _dot(r, z)
         if rz_new <= 0.0:  # the (stale) preconditioner is not positive definite here
             break
@@ -759,10 +786,13 @@ class MultigridPreconditioner:
             mats.append((R @ mats[-1] @ P).tocsr())
         self._set_levels(mats)
 
-    def pcg(self, rhs, x, tol, max_iterations, work, atol=0.0, diagonal=None):
+    def pcg(self, rhs, x, tol, max_iterations, work, atol=0.0, diagonal=None,
+            symmetric=False):
         """CG with this V-cycle on the fine matrix, x updated in place (_pcg); returns
         (iterations, |r|, |rhs|). ``diagonal``: the fine matrix's, where the caller has
-        it (ppe.assembled_diagonal; searched for in the rows otherwise)."""
+        it (ppe.assembled_diagonal; searched for in the rows otherwise). ``symmetric``:
+        the matrix is (exactly, as ``assemble`` builds it without mirror walls), so the
+        V-cycle's sweeps down take one pass each (_smooth_from_zero)."""
         dg = getattr(self, "dg", None)  # (not saved in a checkpoint: formed again)
         if dg is None or dg.shape[0] != self.vec_off[-1]:
             dg = self.dg = np.zeros(self.vec_off[-1])
@@ -773,7 +803,8 @@ class MultigridPreconditioner:
         else:
             _diagonal(*self.fine, dg[:n])
         return _pcg(self.fine, self.ca, self.pp, self.rr, self.vec_off, self.coarse_inv,
-                    dg, self.xs, self.bs, self.rs, rhs, x, tol, atol, max_iterations, *work)
+                    dg, self.xs, self.bs, self.rs, rhs, x, tol, atol, max_iterations,
+                    bool(symmetric), *work)
 
 
 class PressureSolver:
@@ -819,6 +850,10 @@ class PressureSolver:
 
     def _build(self, mat):
         self._pre = MultigridPreconditioner(mat, self.multigrid)
+        # assemble's matrices are symmetric by construction (module docstring); checked
+        # at each build, as the one-pass sweeps of the V-cycle need it (pcg)
+        m = mat.tocsr()
+        self.symmetric = bool(abs(m - m.T).max() == 0.0) if m.nnz else True
         self._n = mat.shape[0]
         self._uses = 0
         self.rebuilds += 1
@@ -879,7 +914,8 @@ class PressureSolver:
         x = x0.copy()
         its, rnorm, bnorm = self._pre.pcg(rhs, x, self.tolerance, max_iterations, self._work,
                                           getattr(self, "_atol", 0.0),
-                                          getattr(self, "_diagonal", None))
+                                          getattr(self, "_diagonal", None),
+                                          getattr(self, "symmetric", False))
         res = rnorm / bnorm if bnorm > 0 else 0.0
         ok = rnorm <= max(self.tolerance * bnorm, getattr(self, "_atol", 0.0))
         return x, int(its), float(res), bool(ok)
