@@ -87,7 +87,34 @@ def test_frames_round_trip_and_pvd(tmp_path):
     np.testing.assert_allclose(pd["porosity"], P.porosity)
     np.testing.assert_array_equal(pd["id"], P.ids)
     text = (tmp_path / "particles" / "00002.vtu").read_text(errors="replace")
-    assert 'compressor="vtkZLibDataCompressor"' in text and 'format="binary"' in text
+    assert 'compressor="vtkZLibDataCompressor"' in text and 'format="appended"' in text
+    # the appended arrays decoded by the VTK layout itself, not by meshio's reader
+    assert _decoded_arrays(tmp_path / "particles" / "00002.vtu")["pressure"].tolist() == P.p.tolist()
+
+
+def _decoded_arrays(path):
+    """Each DataArray of a VTU file with raw appended zlib blocks, decoded from the
+    file format's description (VTK's XML formats: UInt64 header of block count, block
+    size, last block size, compressed sizes; offsets from the byte after the '_')."""
+    import zlib
+    raw = path.read_bytes()
+    start = raw.index(b"_", raw.index(b"<AppendedData")) + 1
+    root = ET.fromstring(raw[:raw.index(b"<AppendedData")] + b"</VTKFile>")
+    assert root.get("header_type") == "UInt64" and root.get("byte_order") == "LittleEndian"
+    dtypes = {"Float64": "<f8", "Int64": "<i8", "Int8": "i1", "UInt8": "u1"}
+    out = {}
+    for da in root.iter("DataArray"):
+        at = start + int(da.get("offset"))
+        nblocks = int(np.frombuffer(raw, "<u8", 1, at)[0])
+        head = np.frombuffer(raw, "<u8", 3 + nblocks, at)
+        at += 8 * (3 + nblocks)
+        data = b""
+        for size in head[3:]:
+            data += zlib.decompress(raw[at:at + int(size)])
+            at += int(size)
+        assert len(data) == (nblocks - 1) * int(head[1]) + int(head[2])
+        out[da.get("Name", "Points")] = np.frombuffer(data, dtypes[da.get("type")])
+    return out
 
 
 def test_frames_resume_lists_existing(tmp_path):
@@ -328,3 +355,22 @@ def test_a_remainder_below_five_percent_of_a_step_is_not_stepped():
     dt_full = sim.choose_dt()
     assert sim.choose_dt(sim.t + 1e-8) == dt_full
     assert sim.choose_dt(sim.t + 0.5 * dt_full) == pytest.approx(0.5 * dt_full)
+
+
+def test_vtu_arrays_of_many_blocks_decode(tmp_path):
+    """A frame larger than one zlib block (64 KiB) per array: every block is found."""
+    from poresph.output.vtu import BLOCK_BYTES, vtu_bytes
+    rng = np.random.default_rng(1)
+    n = 3 * BLOCK_BYTES // 8 + 17  # Float64 arrays of three blocks and a bit
+    points = np.zeros((n, 3))
+    points[:, :2] = rng.random((n, 2))
+    fields = {"pressure": rng.random(n), "kind": rng.integers(0, 3, n).astype(np.int8)}
+    path = tmp_path / "big.vtu"
+    path.write_bytes(vtu_bytes(points, fields))
+    arrays = _decoded_arrays(path)
+    assert arrays["Points"].tolist() == points.ravel().tolist()
+    assert arrays["pressure"].tolist() == fields["pressure"].tolist()
+    assert arrays["kind"].tolist() == fields["kind"].tolist()
+    assert arrays["offsets"].tolist() == list(range(1, n + 1))
+    mesh = meshio.read(path)
+    assert np.array_equal(mesh.point_data["pressure"], fields["pressure"])

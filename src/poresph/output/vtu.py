@@ -1,7 +1,12 @@
 """Particle frames for ParaView: ``particles/NNNNN.vtu`` and the ``particles.pvd`` collection.
 
 Each frame is an unstructured grid of vertex cells, one per particle (fluid, wall and
-dummy, told apart by the ``kind`` field), binary with zlib compression. The collection
+dummy, told apart by the ``kind`` field), in VTK's XML format with the arrays appended
+as raw binary, each compressed by zlib in blocks (the layout VTK's own writer uses:
+header_type UInt64, a header of block count, block size, last block's size and each
+block's compressed size before the blocks). Written here rather than by meshio, whose
+base64 inline arrays at zlib's default level took 55 ms a frame of 20k particles
+against 13 ms (docs/performance.md); meshio and ParaView read it. The collection
 file is rewritten after every frame, each file written under a temporary name and moved
 into place with ``os.replace``, so a run killed at any moment leaves a readable frame
 set and a valid ``particles.pvd`` listing exactly the frames on disk.
@@ -11,9 +16,9 @@ from __future__ import annotations
 
 import os
 import xml.etree.ElementTree as ET
+import zlib
 from pathlib import Path
 
-import meshio
 import numpy as np
 
 FRAME_DIR = "particles"
@@ -43,16 +48,68 @@ def particle_point_data(P) -> dict[str, np.ndarray]:
     }
 
 
+VTK_VERTEX = 1
+BLOCK_BYTES = 1 << 16  # uncompressed bytes per zlib block
+ZLIB_LEVEL = 1  # level 6 (zlib's default) made a frame 0.3 % smaller and 4x slower
+VTK_TYPES = {np.dtype(np.float64): "Float64", np.dtype(np.float32): "Float32",
+             np.dtype(np.int64): "Int64", np.dtype(np.int32): "Int32",
+             np.dtype(np.int8): "Int8", np.dtype(np.uint8): "UInt8"}
+
+
+def compressed_array(a: np.ndarray) -> bytes:
+    """An array as VTK's zlib-compressed appended data: the UInt64 header (number of
+    blocks, block size, size of the last block, compressed size of each block), then
+    the blocks."""
+    raw = memoryview(np.ascontiguousarray(a).astype(a.dtype.newbyteorder("<"), copy=False)
+                     ).cast("B")
+    n = len(raw)
+    blocks = [zlib.compress(raw[k:k + BLOCK_BYTES], ZLIB_LEVEL)
+              for k in range(0, n, BLOCK_BYTES)]
+    last = n - (len(blocks) - 1) * BLOCK_BYTES if blocks else 0
+    head = np.array([len(blocks), BLOCK_BYTES, last] + [len(b) for b in blocks], "<u8")
+    return head.tobytes() + b"".join(blocks)
+
+
+def vtu_bytes(points: np.ndarray, point_data: dict[str, np.ndarray]) -> bytes:
+    """A VTU file of vertex cells, one per point (``points`` n x 3), with these point
+    fields (1-D, or n x k for a k-component field)."""
+    n = points.shape[0]
+    arrays = [("Points", None, points),
+              ("Cells", "connectivity", np.arange(n, dtype=np.int64)),
+              ("Cells", "offsets", np.arange(1, n + 1, dtype=np.int64)),
+              ("Cells", "types", np.full(n, VTK_VERTEX, np.uint8))]
+    arrays += [("PointData", name, a) for name, a in point_data.items()]
+    tags = {"Points": [], "Cells": [], "PointData": []}
+    blobs, offset = [], 0
+    for section, name, a in arrays:
+        blob = compressed_array(a)
+        attrs = f'type="{VTK_TYPES[a.dtype]}"'
+        if name is not None:
+            attrs += f' Name="{name}"'
+        if a.ndim == 2:
+            attrs += f' NumberOfComponents="{a.shape[1]}"'
+        tags[section].append(f'        <DataArray {attrs} format="appended" offset="{offset}"/>')
+        blobs.append(blob)
+        offset += len(blob)
+    body = "".join(f"      <{s}>\n" + "\n".join(tags[s]) + f"\n      </{s}>\n"
+                   for s in ("Points", "Cells", "PointData"))
+    head = ('<?xml version="1.0"?>\n'
+            '<VTKFile type="UnstructuredGrid" version="1.0" byte_order="LittleEndian" '
+            'header_type="UInt64" compressor="vtkZLibDataCompressor">\n'
+            f'  <UnstructuredGrid>\n    <Piece NumberOfPoints="{n}" NumberOfCells="{n}">\n'
+            + body + '    </Piece>\n  </UnstructuredGrid>\n'
+            '  <AppendedData encoding="raw">\n   _')
+    return head.encode() + b"".join(blobs) + b"\n  </AppendedData>\n</VTKFile>\n"
+
+
 def write_vtu(path: str | Path, P) -> None:
     """One frame of particles ``P`` to ``path`` (atomically: temporary file + os.replace)."""
     path = Path(path)
     points = np.zeros((P.n, 3))
     points[:, 0] = P.x
     points[:, 1] = P.y
-    mesh = meshio.Mesh(points, [("vertex", np.arange(P.n, dtype=np.int64).reshape(-1, 1))],
-                       point_data=particle_point_data(P))
     tmp = path.with_name(path.name + ".tmp")
-    meshio.write(tmp, mesh, file_format="vtu", binary=True, compression="zlib")
+    tmp.write_bytes(vtu_bytes(points, particle_point_data(P)))
     os.replace(tmp, path)
 
 
