@@ -138,6 +138,30 @@ def test_the_water_over_a_porous_bed_keeps_its_volume(porous_run, rigid_run):
                - rigid_run[2]["surface_volume_change_fraction"]) < 0.01
 
 
+@pytest.fixture(scope="module")
+def volume_source_run(tmp_path_factory):
+    """The coarse porous case and its rigid reference with the volume source on
+    (ppe.volume_relaxation, numerics/volume.py)."""
+    case = load_case("cases/solitary_porous.toml",
+                     COARSE + ['output.reference_run="rigid_bed"', "output.frames=false",
+                               "ppe.volume_relaxation=0.02"])
+    out = tmp_path_factory.mktemp("porous_volume")
+    m = run_case(case, out, quiet=True)
+    return m, json.loads((out / REFERENCE_DIR / "metrics.json").read_text())
+
+
+def test_with_the_volume_source_the_water_over_a_porous_bed_keeps_its_volume(
+        volume_source_run):
+    """What the known failure above asks, with ppe.volume_relaxation = 0.02: over the bed
+    as over the rigid floor within 1 % of the wave's volume. Measured (2026-12-22, this
+    coarse case): +0.27 % and +0.06 % (without the source +2.6 % and -0.7 %); with
+    ppe.volume_relaxation = 0 this is the test above and fails."""
+    m, ref = volume_source_run
+    assert m["stopped"] is None and ref["stopped"] is None
+    assert abs(m["surface_volume_change_fraction"]
+               - ref["surface_volume_change_fraction"]) < 0.01
+
+
 def test_porosity_field_in_frames(porous_run):
     case, out, m = porous_run
     last = sorted(glob.glob(str(out / "particles" / "*.vtu")))[-1]

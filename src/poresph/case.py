@@ -274,6 +274,9 @@ class Time(_Section):
 class PPE(_Section):
     source: PPESource = Field(PPESource.DIVERGENCE_FREE, description="divergence_free (div u*/dt), mixed (plus alpha times the density error away from the surface) or density_invariant (the paper's (11))")
     relaxation: float = Field(0.05, ge=0, le=1, description="alpha of the mixed source [-]")
+    volume_relaxation: float = Field(
+        0.0, ge=0, le=1,
+        description="beta of the volume source: + beta (1 - C/C0) / dt^2 in open water away from the surface and the fixed particles, C = sum V W read with a kernel of h = 1.6 dr, which reads the particles' own spacing (their Voronoi areas within 0.1 %) where the SPH kernel misreads a sheared lattice by 0.3-0.5 %: it gives back the volume the divergence-free projection lets the particles gain (the water over the paper case's porous bed +7.8 % of the wave's volume without it, +0.9 % with 0.02, and its damping then converges with dr); not yet the default: it costs a standing wave 3 % of its energy over 3 periods at dr = 0.02 m, docs/numerics.md; 0 = off [-]")
     tolerance: float = Field(1.0e-4, gt=0, lt=1, description="relative residual of the CG solve (measured against 1e-8 in docs/performance.md: the paper case's surface within 0.16 mm at dr = 0.01 m) [-]")
     coarse_refresh: int = Field(
         0, ge=0, description="CG solves between Galerkin refreshes of the multigrid's coarse operators while a hierarchy is reused; 0 = never (the smoother works on each step's matrix; a refresh costs about 30 ms a step at 20k unknowns and does not lower the iteration count, docs/performance.md), 1 = every step [-]")

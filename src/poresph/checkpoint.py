@@ -119,6 +119,7 @@ SIMULATION_REBUILT = (
     "p_surface", "pd", "_assembly", "_pair_store", "_wk", "_fk",
     "status", "band", "div", "rhs", "lxx", "lxy", "lyy", "corrected", "gcx", "gcy",
     "colour", "damp", "shift_x", "shift_y", "grad_vel", "_moved", "_partner_tmp",
+    "_volume_error", "_volume_complete",
     # the paddle: its particles' positions and velocities are in P, its motion a function
     # of t; their accelerations are filled each step before the PPE reads them
     "paddle", "wall_ax", "wall_ay",

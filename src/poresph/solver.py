@@ -24,7 +24,7 @@ import numpy as np
 from .case import (Case, FreeSurfaceRule, Integrator, PPESource, PressureGradient, ShiftingLaw,
                    SurfaceCondition, SurfaceDepth, TimeStepping, WallPressure, WallWetting)
 from .numerics import freesurface as fs
-from .numerics import integrate, operators, ppe
+from .numerics import integrate, operators, ppe, volume
 from .numerics import shifting as shift
 from .numerics.neighbours import NeighbourList
 from .numerics.outflow import Outflow
@@ -168,6 +168,8 @@ class Simulation:
         self.full_divergence = np.full(n, lattice_position_divergence(dr, self.h, self.kernel))
         self.porous = PorousField(case, n) if case.porous.zones else None
         self._partner_tmp = np.full(n, -1, np.int64)
+        self._volume_error = np.zeros(n)  # ppe.volume_relaxation (_volume_source)
+        self._volume_complete = np.zeros(n, np.bool_)
         self.ref_table = None
         if self.porous is not None:
             if self.porous.pore:
@@ -453,6 +455,8 @@ class Simulation:
         part = (self.vol, self.lap_scale, self.coef)
         with self.timers("rest"):
             self._fluid_source(pos, pairs, dt)
+            if self.case.ppe.volume_relaxation > 0.0:
+                self._volume_source(pos, dt)
             self._wall_source(pos, pairs, part, dt)
         with self.timers("ppe_assembly"):
             # solved for P - P_ref, P_ref the mean Dirichlet value: the rows are
@@ -528,6 +532,26 @@ class Simulation:
         self._source_divergence(pos, pairs, dt)
         ppe.add_density_relaxation(self.rho_star, self.rho_ref, dt, self.case.ppe.relaxation,
                                    self.P.n_fluid, self.status, ~self.band, self.rhs)
+
+    def _volume_source(self, pos, dt) -> None:
+        """+ beta (1 - C/C0) / dt^2 (flipped sign) at the unknowns whose wide support is
+        complete (ppe.volume_relaxation; numerics/volume.py). Read only in open water:
+        a support that reaches the free surface, a fixed particle (whose layers are laid
+        along walls and solids, not on the water's lattice: still water over a slope read
+        0.2-1 % off) or, with pore advection, a medium's sparser lattice is left out."""
+        P, nf = self.P, self.P.n_fluid
+        n = P.n
+        if self._volume_error.shape[0] != n:
+            self._volume_error = np.zeros(n)
+            self._volume_complete = np.zeros(n, np.bool_)
+        block = P.surface.copy()
+        block[nf:] = True
+        if self.porous is not None and self.porous.pore:
+            block[:nf] |= P.porosity[:nf] < 1.0
+        volume.volume_errors(pos[0], pos[1], self.vol, nf, n, self.dr, self.kernel,
+                             self.vol0, block, self._volume_error, self._volume_complete)
+        ppe.add_volume_relaxation(self._volume_error, self._volume_complete, dt,
+                                  self.case.ppe.volume_relaxation, nf, self.status, self.rhs)
 
     def _source_density(self, pos, pairs, dt) -> None:
         ppe.density_invariant_source(self.rho_star, self.rho_ref, dt, self.P.n_fluid,

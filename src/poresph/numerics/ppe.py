@@ -231,6 +231,17 @@ def add_density_relaxation(rho_star, rho_ref, dt, alpha, n_fluid, status, interi
 
 
 @njit(cache=True)
+def add_volume_relaxation(error, complete, dt, beta, n_fluid, status, rhs):
+    """The volume source: + beta (1 - C/C0) / dt^2, flipped sign, at the unknowns whose
+    wide support is complete (``error`` = 1 - C/C0, numerics/volume.py): a particle whose
+    neighbours stand apart (C < C0) is a source of contraction. As the mixed source's
+    density term (Asai et al. 2012), with the volume read as the lattice holds it."""
+    for i in range(n_fluid):
+        if status[i] == UNKNOWN and complete[i]:
+            rhs[i] -= beta * error[i] / (dt * dt)
+
+
+@njit(cache=True)
 def density_invariant_source(rho_star, rho_ref, dt, n_fluid, status, rhs):
     """docs/method.md (11), the paper's source: (rho_ref - rho*_i)/(rho_ref dt^2), flipped
     sign, at the fluid rows."""
