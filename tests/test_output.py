@@ -89,7 +89,8 @@ def test_frames_round_trip_and_pvd(tmp_path):
     text = (tmp_path / "particles" / "00002.vtu").read_text(errors="replace")
     assert 'compressor="vtkZLibDataCompressor"' in text and 'format="appended"' in text
     # the appended arrays decoded by the VTK layout itself, not by meshio's reader
-    assert _decoded_arrays(tmp_path / "particles" / "00002.vtu")["pressure"].tolist() == P.p.tolist()
+    decoded = _decoded_arrays(tmp_path / "particles" / "00002.vtu")
+    assert decoded["pressure"].tolist() == P.p.tolist()
 
 
 def _decoded_arrays(path):

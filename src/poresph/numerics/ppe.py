@@ -601,10 +601,10 @@ def _level_matrix(fine, ca, k):
 def _vcycle(fine, ca, pp, rr, vec_off, coarse_inv, dg, xs, bs, rs, b, out, symmetric):
     """One symmetric V-cycle z = M^-1 b: forward Gauss-Seidel, restrict, ..., the coarsest
     level by its dense inverse, ..., prolong, backward Gauss-Seidel. ``symmetric``: the
-    matrices are, so the sweep down and its residual are one pass (_smooth_from_zero). ``fine``: the fine
-    matrix (indptr, indices, data); ``ca``: the coarse matrices (levels 1..), ``pp``/``rr``:
-    prolongators/restrictors, flattened (_flatten); dg (the levels' diagonals: the fine one
-    and _coarse_diagonals'),
+    matrices are, so the sweep down and its residual are one pass (_smooth_from_zero).
+    ``fine``: the fine matrix (indptr, indices, data); ``ca``: the coarse matrices
+    (levels 1..), ``pp``/``rr``: prolongators/restrictors, flattened (_flatten); dg (the
+    levels' diagonals: the fine one and _coarse_diagonals'),
     xs, bs, rs: level vectors concatenated at vec_off (level k is [vec_off[k],
     vec_off[k+1]))."""
     top = vec_off.shape[0] - 2
@@ -802,8 +802,8 @@ class MultigridPreconditioner:
         """CG with this V-cycle on the fine matrix, x updated in place (_pcg); returns
         (iterations, |r|, |rhs|). ``diagonal``: the fine matrix's, where the caller has
         it (ppe.assembled_diagonal; searched for in the rows otherwise). ``symmetric``:
-        the matrix is (exactly, as ``assemble`` builds it without mirror walls), so the
-        V-cycle's sweeps down take one pass each (_smooth_from_zero)."""
+        the matrix is, exactly (``assemble`` builds it so; PressureSolver checks it at
+        each build), so the V-cycle's sweeps down take one pass each (_smooth_from_zero)."""
         dg = getattr(self, "dg", None)  # (not saved in a checkpoint: formed again)
         if dg is None or dg.shape[0] != self.vec_off[-1]:
             dg = self.dg = np.zeros(self.vec_off[-1])

@@ -1,13 +1,13 @@
 """The particles' volume as the lattice holds it, read with a kernel wide enough to be
-blind to the lattice's shape.
+nearly blind to the lattice's shape (ppe.volume_relaxation).
 
-The concentration C_i = sum_j V_j W(r_ij, h) is 1 on any lattice of cell area V only up
-to the kernel's aliasing error, which depends on the lattice's shape: with the
-Wendland kernel at h = 1.3 dr a lattice that a wave has sheared or stretched (area per
-particle unchanged) reads 0.3-0.5 % dense, while with h = 2 dr it reads the particles'
-Voronoi areas within 0.05 % (docs/numerics.md, "The volume the water holds"). So the
-volume error 1 - C/C0 read at h = 2 dr is the spread or the crowding of the particles
-themselves, which the divergence-free projection does not see and which accumulates
+The concentration C_i = sum_j V_j W(r_ij, h) is C0 on a regular lattice of cell area V
+only up to the kernel's aliasing error, which depends on the lattice's shape: with the
+Wendland kernel at h = 1.3 dr a lattice that a wave has deformed (area per particle
+unchanged) reads 0.3-0.5 % dense, while with h = 1.6 dr it reads the particles' Voronoi
+areas within 0.03-0.1 % (docs/numerics.md, "The volume source"). So the volume error
+1 - C/C0 read at h = 1.6 dr is the spread or the crowding of the particles themselves,
+which the divergence-free projection does not see and which accumulates
 (docs/validation.md section 2: the water over a porous bed dilates by 0.5-1 %).
 
 Only particles whose wide support holds none of the particles flagged ``block`` are read
@@ -25,25 +25,27 @@ from numba import njit, prange
 from ..physics.kernels import kernel_value
 from .neighbours import _bin_particles
 
-WIDE_FACTOR = 1.6  # h_wide / dr: reads the Voronoi areas within 0.03-0.1 % (2.0: 0.05 %; 1.43, the neighbour list's reach: 0.2-0.4 %, as 1.3)
+# h_wide / dr: reads the Voronoi areas within 0.03-0.1 % (2.0: 0.05 %; 1.43, the
+# neighbour list's reach: 0.2-0.4 %, as 1.3)
+WIDE_FACTOR = 1.6
 
 
 @njit(cache=True)
-def _cell_ordered(x, y, vol, surface, order, xo, yo, vo, so):
+def _cell_ordered(x, y, vol, flag, order, xo, yo, vo, so):
+    """The particles' coordinates, volumes and flags in cell order (index k of ``order``)."""
     for k in range(order.shape[0]):
         j = order[k]
         xo[k] = x[j]
         yo[k] = y[j]
         vo[k] = vol[j]
-        so[k] = surface[j]
+        so[k] = flag[j]
 
 
 @njit(cache=True, parallel=True)
-def wide_concentration(x, y, vol, n_fluid, n, h, kernel, surface, c0, error, complete):
+def wide_concentration(x, y, vol, n_fluid, n, h, kernel, block, c0, error, complete):
     """error_i = 1 - C_i / c0 at the fluid particles whose support of radius 2 h holds no
-    particle flagged in ``surface`` (the particles a complete read must not meet; itself
-    included); complete_i says which. ``c0``: C on the full lattice. The
-    particles are binned in cells of 2 h, numbered along x, and read in cell order, so a
+    particle flagged in ``block`` (itself included); complete_i says which. ``c0``: C on
+    the full lattice. The particles are binned in cells of 2 h, numbered along x, and read in cell order, so a
     row of three cells is one run of consecutive memory."""
     support = 2.0 * h
     xmin = x[:n].min() - support
@@ -55,7 +57,7 @@ def wide_concentration(x, y, vol, n_fluid, n, h, kernel, surface, c0, error, com
     yo = np.empty(n)
     vo = np.empty(n)
     so = np.empty(n, np.bool_)
-    _cell_ordered(x, y, vol, surface, order, xo, yo, vo, so)
+    _cell_ordered(x, y, vol, block, order, xo, yo, vo, so)
     r2max = support * support
     for i in prange(n_fluid):
         c = cell_of[i]
@@ -66,7 +68,7 @@ def wide_concentration(x, y, vol, n_fluid, n, h, kernel, surface, c0, error, com
         xi = x[i]
         yi = y[i]
         s = 0.0
-        full = not surface[i]
+        full = not block[i]
         for yy in range(max(cy - 1, 0), min(cy + 2, ncy)):
             for q in range(start[yy * ncx + x0], start[yy * ncx + x1 + 1]):
                 dx = xi - xo[q]
@@ -88,9 +90,9 @@ def lattice_concentration(dr: float, h: float, kernel: int, cell_volume: float) 
     return float(lattice_kernel_sum(dr, h, kernel)) * cell_volume
 
 
-def volume_errors(x, y, vol, n_fluid, n, dr, kernel, cell_volume, surface, error, complete):
+def volume_errors(x, y, vol, n_fluid, n, dr, kernel, cell_volume, block, error, complete):
     """1 - C/C0 read with h = WIDE_FACTOR dr (wide_concentration), in ``error``."""
     h = WIDE_FACTOR * dr
-    wide_concentration(x, y, vol, n_fluid, n, h, kernel, surface,
+    wide_concentration(x, y, vol, n_fluid, n, h, kernel, block,
                        lattice_concentration(dr, h, kernel, cell_volume), error, complete)
     return error
