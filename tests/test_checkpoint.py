@@ -40,6 +40,12 @@ VARIANTS = {
     "porous bed, pore advection": (RESTART + BED.replace("{model}", "volume_averaged")
                                    .replace("{advection}", "pore"),
                                    ['time.stepping="courant"']),
+    "porous bed, volume source": (RESTART + BED.replace("{model}", "volume_averaged")
+                                  .replace("{advection}", "darcy"),
+                                  ['time.stepping="courant"', "ppe.volume_relaxation=0.02",
+                                   # deep and long enough for the source's 3.2 dr reads
+                                   "domain.length=0.6", "domain.height=0.4",
+                                   "domain.water_depth=0.3", "wave.crest_x=0.3"]),
     "piston paddle, damping zone": (PADDLE, ['time.stepping="courant"']),
     "flap paddle": (PADDLE, ['paddle.type="flap"']),
     "absorbing piston": (PADDLE, ["paddle.absorption=true"]),
