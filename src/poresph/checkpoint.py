@@ -109,7 +109,7 @@ SIMULATION_OWN = ("t", "step_count", "dt", "P", "outflow", "solver", "neighbours
 SIMULATION_REBUILT = (
     # configuration, from the case
     "case", "dr", "h", "kernel", "rho0", "body", "up", "all_fixed", "n_unknowns",
-    "vol0", "wall_map", "_is_wall", "diag_scale", "ref_table", "offset_surface", "grad_flux",
+    "vol0", "_volume_h", "_volume_c0", "wall_map", "_is_wall", "diag_scale", "ref_table", "offset_surface", "grad_flux",
     "shift_law", "stretched_depth", "solve_at", "_density_rule", "_dry_walls", "_fluid_source", "_wall_source", "_gradient",
     # the porosity field: rebuilt from the positions, by the constructor and every step
     "porous", "coef", "grad_scale", "rho_ref", "vol", "delta", "lap_scale",
@@ -119,7 +119,7 @@ SIMULATION_REBUILT = (
     "p_surface", "pd", "_assembly", "_pair_store", "_wk", "_fk",
     "status", "band", "div", "rhs", "lxx", "lxy", "lyy", "corrected", "gcx", "gcy",
     "colour", "damp", "shift_x", "shift_y", "grad_vel", "_moved", "_partner_tmp",
-    "_volume_error", "_volume_complete",
+    "_volume_error", "_volume_complete", "_volume_block",
     # the paddle: its particles' positions and velocities are in P, its motion a function
     # of t; their accelerations are filled each step before the PPE reads them
     "paddle", "wall_ax", "wall_ay",

@@ -168,8 +168,14 @@ class Simulation:
         self.full_divergence = np.full(n, lattice_position_divergence(dr, self.h, self.kernel))
         self.porous = PorousField(case, n) if case.porous.zones else None
         self._partner_tmp = np.full(n, -1, np.int64)
-        self._volume_error = np.zeros(n)  # ppe.volume_relaxation (_volume_source)
+        # ppe.volume_relaxation (_volume_source): the wide read's h and its value on the
+        # full lattice (both fixed for the run), its results and the particles it avoids
+        self._volume_h = volume.WIDE_FACTOR * dr
+        self._volume_c0 = volume.lattice_concentration(dr, self._volume_h, self.kernel,
+                                                       self.vol0)
+        self._volume_error = np.zeros(n)
         self._volume_complete = np.zeros(n, np.bool_)
+        self._volume_block = np.zeros(n, np.bool_)
         self.ref_table = None
         if self.porous is not None:
             if self.porous.pore:
@@ -540,16 +546,14 @@ class Simulation:
         along walls and solids, not on the water's lattice: still water over a slope read
         0.2-1 % off) or, with pore advection, a medium's sparser lattice is left out."""
         P, nf = self.P, self.P.n_fluid
-        n = P.n
-        if self._volume_error.shape[0] != n:
-            self._volume_error = np.zeros(n)
-            self._volume_complete = np.zeros(n, np.bool_)
-        block = P.surface.copy()
+        block = self._volume_block  # (per particle: the outflow compacts it with the rest)
+        block[:nf] = P.surface[:nf]
         block[nf:] = True
         if self.porous is not None and self.porous.pore:
             block[:nf] |= P.porosity[:nf] < 1.0
-        volume.volume_errors(pos[0], pos[1], self.vol, nf, n, self.dr, self.kernel,
-                             self.vol0, block, self._volume_error, self._volume_complete)
+        volume.wide_concentration(pos[0], pos[1], self.vol, nf, P.n, self._volume_h,
+                                  self.kernel, block, self._volume_c0, self._volume_error,
+                                  self._volume_complete)
         ppe.add_volume_relaxation(self._volume_error, self._volume_complete, dt,
                                   self.case.ppe.volume_relaxation, nf, self.status, self.rhs)
 

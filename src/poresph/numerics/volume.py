@@ -22,7 +22,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..physics.kernels import kernel_value
+from ..physics.kernels import kernel_value, lattice_kernel_sum
 from .neighbours import _bin_particles
 
 # h_wide / dr: reads the Voronoi areas within 0.03-0.1 % (2.0: 0.05 %; 1.43, the
@@ -86,13 +86,4 @@ def lattice_concentration(dr: float, h: float, kernel: int, cell_volume: float) 
     """C on the complete square lattice of spacing dr whose particles have the volume
     ``cell_volume`` (the particles' V = m / rho0, which the mass rule of docs/method.md (4)
     makes 1 / sum W at the SPH smoothing length, not dr^2)."""
-    from ..physics.kernels import lattice_kernel_sum
     return float(lattice_kernel_sum(dr, h, kernel)) * cell_volume
-
-
-def volume_errors(x, y, vol, n_fluid, n, dr, kernel, cell_volume, block, error, complete):
-    """1 - C/C0 read with h = WIDE_FACTOR dr (wide_concentration), in ``error``."""
-    h = WIDE_FACTOR * dr
-    wide_concentration(x, y, vol, n_fluid, n, h, kernel, block,
-                       lattice_concentration(dr, h, kernel, cell_volume), error, complete)
-    return error
